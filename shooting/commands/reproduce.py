@@ -1,0 +1,14 @@
+"""`shooting reproduce` (not yet implemented)."""
+from __future__ import annotations
+
+import sys
+
+
+def register(sub):
+    p = sub.add_parser("reproduce", help="(not yet implemented)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    print("shooting reproduce: not implemented yet", file=sys.stderr)
+    return 1
