@@ -44,6 +44,8 @@ def main(argv=None) -> int:
     except InputError as exc:
         print(f"shooting {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. piped into `head`
+        return 0
     except KeyboardInterrupt:
         print(f"shooting {args.command}: interrupted", file=sys.stderr)
         return 130

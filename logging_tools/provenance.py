@@ -1,0 +1,75 @@
+"""Provenance recorded in every log: package version, git revision, platform."""
+from __future__ import annotations
+
+import datetime as _dt
+import functools
+import importlib.metadata
+import os
+import platform
+import subprocess
+import sys
+
+__all__ = ["package_version", "git_revision", "provenance", "utc_now"]
+
+
+def package_version() -> str:
+    """``shooting.__version__`` (the package is imported lazily, never the engine)."""
+    try:
+        from shooting import __version__
+    except ImportError:  # pragma: no cover - logging_tools used on its own
+        return "unknown"
+    return str(__version__)
+
+
+@functools.lru_cache(maxsize=1)
+def git_revision() -> tuple[str | None, bool | None]:
+    """``(revision, dirty)`` of the checkout holding this package, or ``(None, None)``.
+
+    ``dirty`` is True when tracked files differ from the revision.  Looked up
+    once per process (two ``git`` calls, a 5 s timeout each).
+    """
+    here = os.path.dirname(os.path.abspath(__file__))
+    env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0"}
+
+    def git(*args):
+        out = subprocess.run(["git", *args], cwd=here, capture_output=True, text=True,
+                             timeout=5, env=env)
+        return out.stdout.strip() if out.returncode == 0 else None
+
+    try:
+        rev = git("rev-parse", "HEAD")
+        if rev is None:
+            return None, None
+        status = git("status", "--porcelain", "--untracked-files=no")
+        return rev, (None if status is None else bool(status))
+    except (OSError, subprocess.SubprocessError):
+        return None, None
+
+
+def utc_now() -> str:
+    """The current UTC time, ISO 8601 with microseconds."""
+    return _dt.datetime.now(_dt.timezone.utc).isoformat()
+
+
+def provenance() -> dict[str, str]:
+    """Key/value strings for the MCAP ``package`` metadata record (and the rerun metadata)."""
+    import numpy
+
+    rev, dirty = git_revision()
+    info = {
+        "name": "shooting",
+        "version": package_version(),
+        "git_revision": rev or "",
+        "git_dirty": "" if dirty is None else str(dirty).lower(),
+        "python": platform.python_version(),
+        "numpy": numpy.__version__,
+        "platform": platform.platform(),
+        "argv": " ".join(sys.argv),
+        "created_utc": utc_now(),
+    }
+    for dist in ("mcap", "rerun-sdk"):
+        try:
+            info[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    return info

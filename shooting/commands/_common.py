@@ -1,0 +1,75 @@
+"""Shared CLI pieces: model-option flags, JSON output, table printing."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+from ..models.config import DEFAULT, ModelConfig
+
+__all__ = ["add_model_arguments", "model_from_args", "dumps", "print_json", "format_table"]
+
+
+def add_model_arguments(p):
+    """Add the model options of MODEL.md as flags (defaults from :class:`ModelConfig`)."""
+    g = p.add_argument_group("model options (MODEL.md)")
+    g.add_argument("--isp", type=float, metavar="S", help=f"specific impulse, s (default {DEFAULT.isp_s:g})")
+    g.add_argument("--gravity", choices=["inverse-square", "constant"], help="gravity law in the EOM")
+    g.add_argument("--R0", type=float, metavar="M", help=f"Earth radius, m (default {DEFAULT.R0_m:g})")
+    g.add_argument("--speed-of-sound", choices=["local", "constant"],
+                   help="a(h) from the atmosphere, or constant (P1 uses constant regardless)")
+    g.add_argument("--a-const", type=float, metavar="M_S", help="the constant speed of sound, m/s")
+    g.add_argument("--mach-equation", choices=["consistent", "printed"], help="form of Eq. (25)")
+    g.add_argument("--thrust-prefactor", choices=["exponent", "factor"], help="reading of Eq. (35)")
+    g.add_argument("--no-geopotential", action="store_true", help="no geometric->geopotential conversion")
+
+
+def model_from_args(args, base: ModelConfig = DEFAULT) -> ModelConfig:
+    """The :class:`ModelConfig` the flags ask for (InputError on out-of-range values)."""
+    kw = {}
+    for flag, name in [("isp", "isp_s"), ("gravity", "gravity"), ("R0", "R0_m"),
+                       ("speed_of_sound", "speed_of_sound"), ("a_const", "a_const_m_s"),
+                       ("mach_equation", "mach_equation"), ("thrust_prefactor", "thrust_prefactor")]:
+        v = getattr(args, flag, None)
+        if v is not None:
+            kw[name] = v
+    if getattr(args, "no_geopotential", False):
+        kw["geopotential"] = False
+    return base.replace(**kw)
+
+
+def _clean(o):
+    if isinstance(o, dict):
+        return {str(k): _clean(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_clean(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return _clean(o.tolist())
+    if isinstance(o, (np.bool_,)):
+        return bool(o)
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, (float, np.floating)):
+        f = float(o)
+        return f if math.isfinite(f) else None
+    return o
+
+
+def dumps(obj, **kw) -> str:
+    """JSON text of ``obj`` (numpy converted; NaN/inf become null)."""
+    return json.dumps(_clean(obj), **kw)
+
+
+def print_json(obj):
+    print(dumps(obj, indent=2))
+
+
+def format_table(rows, headers) -> str:
+    """A plain-text table; ``rows`` is a list of sequences of already formatted strings."""
+    cols = [headers] + [list(map(str, r)) for r in rows]
+    w = [max(len(c[i]) for c in cols) for i in range(len(headers))]
+    line = lambda r: "  ".join(s.rjust(w[i]) if i else s.ljust(w[i]) for i, s in enumerate(r))
+    out = [line(headers), "  ".join("-" * x for x in w)]
+    out += [line(r) for r in cols[1:]]
+    return "\n".join(out)

@@ -1,0 +1,53 @@
+"""CLI: trim and steady output, and bad input (exit code 2, one line naming the field)."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def run(*args):
+    p = subprocess.run([sys.executable, "-m", "shooting", *args], capture_output=True, text=True)
+    return p.returncode, p.stdout, p.stderr
+
+
+def test_trim_json_keys():
+    rc, out, err = run("trim", "--h", "42600", "--mach", "14.419", "--json", "--speed-of-sound", "constant")
+    assert rc == 0, err
+    d = json.loads(out)
+    for k in ("h_m", "mach", "alpha_deg", "throttle", "lift_to_drag", "heating_W_cm2", "load_factor",
+              "fuel_per_range_kg_m", "model"):
+        assert k in d
+    assert d["model"]["speed_of_sound"] == "constant"
+    assert abs(d["alpha_deg"] - 5.36) < 0.3
+
+
+def test_trim_table_and_model_flags():
+    rc, out, _ = run("trim", "--h", "43193", "--mach", "14.8", "--isp", "1720", "--gravity", "constant")
+    assert rc == 0 and "angle of attack" in out and "I_sp 1720" in out
+
+
+def test_steady_json():
+    rc, out, err = run("steady", "--case", "P2", "--json")
+    assert rc == 0, err
+    d = json.loads(out)
+    assert d["case"] == "P2" and d["paper"]["alpha_deg"] == 5.84
+    assert all(r["within"] in (True, None) for r in d["comparison"])
+
+
+@pytest.mark.parametrize("args,field", [
+    (("trim", "--h", "42600", "--mach", "5.5"), "--mach"),
+    (("trim", "--h", "90000", "--mach", "10"), "--h"),
+    (("trim", "--h", "-5", "--mach", "10"), "--h"),
+    (("trim", "--h", "abc", "--mach", "10"), "--h"),
+    (("trim", "--h", "40000", "--mach", "10", "--isp", "-1"), "isp"),
+    (("trim", "--h", "40000", "--mach", "10", "--bogus"), "--bogus"),
+    (("steady", "--case", "P9"), "--case"),
+])
+def test_bad_input(args, field):
+    rc, out, err = run(*args)
+    assert rc == 2
+    assert "Traceback" not in err
+    lines = [l for l in err.strip().splitlines() if l.strip()]
+    assert len(lines) == 1, err
+    assert field in lines[0]
