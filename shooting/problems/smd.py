@@ -51,6 +51,10 @@ Well-posedness (what the paper does not say)
   the "energy level" and is held fixed by default (at the start value, the
   paper's x0); ``free=("x0", "tau_on", "tau_off")`` frees it within
   ``x0_bounds`` and the result reports the active bound.
+* Eqs. (13)–(14) as printed are not the derivative of Eq. (6): the ζ term of
+  the velocity has the wrong sign and the P.E. uses sin where Eq. (6) has cos.
+  The property they illustrate (equal ratio at 0 and 2π for the free motion)
+  holds either way; the tests use the correct expression.
 * ``F_nd`` is held fixed (6.626e-3 in Table 2): to first order J depends on
   ``F_nd`` and Δτ only through the impulse ``F_nd·Δτ``, so freeing it has no
   interior optimum (it runs to the impulsive limit).
@@ -313,6 +317,8 @@ class SMDResult(OptimizeResult):
         E.g. ``["x0 at lower bound 0.0001", "tau_off - tau_on >= 0 (no force)"]``.
     notes : list of str
         Plain-language remarks (degenerate optimum, bound-limited result).
+    x : ndarray, shape (len(free),)
+        The free variables at the solution, in the order of ``free``.
     free : tuple of str
     variant : str
     zeta : float
@@ -450,6 +456,8 @@ def optimize(variant: str, start: SMDParams, zeta: float = 0.10, *,
 
     status, message, res = 1, _MESSAGES[1], None
     try:
+        if not np.isfinite(fun(z0)):
+            raise ValueError("the cost at the start is not finite")
         with np.errstate(all="ignore"):
             res = minimize(fun, z0, jac=_central_jac(fun), method="SLSQP", bounds=bounds,
                            constraints=cons, callback=callback,
@@ -472,7 +480,7 @@ def optimize(variant: str, start: SMDParams, zeta: float = 0.10, *,
         success=status == 0, status=status, message=message,
         nit=int(getattr(res, "nit", 0) or 0), nfev=int(getattr(res, "nfev", 0) or 0),
         active_bounds=active, notes=notes, free=free, variant=variant, zeta=zeta,
-        x=np.asarray(z, float))
+        x=np.array([getattr(p, n) for n in free]))
     tr = trajectory(p, zeta)
     sink.finish({"status": status, "success": result.success, "message": message,
                  "niter": result.nit, "objective": ev["cost"], "constraint_violation": ev["defect"],
