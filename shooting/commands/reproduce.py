@@ -1,14 +1,30 @@
-"""`shooting reproduce` (not yet implemented)."""
+"""`shooting reproduce`: the whole reproduction with logs and a Markdown report."""
 from __future__ import annotations
 
+import os
 import sys
+
+from ._common import add_model_arguments, model_from_args
 
 
 def register(sub):
-    p = sub.add_parser("reproduce", help="(not yet implemented)")
+    from ..reproduce import STAGES
+
+    p = sub.add_parser("reproduce", help="run the paper's reproduction end to end (report + logs)",
+                       description="Steady-state references, Table 2, Table 5 and the exact TPBVP "
+                                   "solutions, with MCAP/rerun logs and report.md under --out.")
+    p.add_argument("--out", default=os.path.join("runs", "out"), metavar="DIR",
+                   help="output folder (default runs/out)")
+    p.add_argument("--stages", nargs="+", choices=list(STAGES), help="run only these stages")
+    add_model_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    print("shooting reproduce: not implemented yet", file=sys.stderr)
-    return 1
+    from ..reproduce import reproduce
+
+    s = reproduce(args.out, args.stages, model_from_args(args), progress=sys.stderr)
+    print(f"report: {os.path.join(args.out, 'report.md')}")
+    for name, st in s["stages"].items():
+        print(f"  {name}: {st['status']}")
+    return 0 if s["ok"] else 1

@@ -1,0 +1,159 @@
+"""`shooting reproduce`: the paper's reproduction, end to end, with logs and a report.
+
+Stages (each also available as its own command):
+
+1. ``steady``  the steady-state reference of every case (``shooting steady``);
+2. ``table2``  the spring-mass-damper analogy (``shooting table2``);
+3. ``table5``  the parameterized optima P1-P5 (``shooting table5``);
+4. ``exact``   the exact periodic and damped TPBVP solutions (``shooting solve``).
+
+Everything is written under ``out_dir`` (default ``runs/out``): one sub-folder per stage with
+its JSON, CSV and figures, ``logs/`` with one MCAP and one rerun recording per logged solve, and
+``report.md`` putting the paper's numbers (as references), the parameterized optima and the
+exact solutions side by side.  A stage that fails is reported as failed in the report and in
+the exit code; the others still run.
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+import traceback
+from contextlib import contextmanager, nullcontext
+
+from . import __version__
+from .models.config import DEFAULT, ModelConfig
+
+__all__ = ["reproduce", "STAGES"]
+
+
+def _log_context(out_dir, name):
+    """Sinks writing ``logs/<name>.mcap`` and ``logs/<name>.rrd`` (NullSink if telemetry is absent)."""
+    try:
+        from logging_tools import open_sinks
+    except ImportError:  # telemetry not built: no logs
+        return nullcontext(None)
+    logs = os.path.join(out_dir, "logs")
+    os.makedirs(logs, exist_ok=True)
+    return open_sinks(mcap=os.path.join(logs, f"{name}.mcap"), rrd=os.path.join(logs, f"{name}.rrd"),
+                      name=name)
+
+
+def _fmt(v, spec):
+    try:
+        return format(v, spec)
+    except (TypeError, ValueError):
+        return "n/a" if v is None else str(v)
+
+
+# --------------------------------------------------------------------------------------------
+def stage_steady(out_dir, cfg: ModelConfig, progress):
+    from .problems.steady_reference import steady_reference
+
+    res = {c: steady_reference(c, cfg) for c in ("P1", "P2", "P3", "P4", "P5")}
+    lines = ["| case | quantity | ours | paper (reference) | difference | tolerance | within |",
+             "|---|---|---|---|---|---|---|"]
+    for c, r in res.items():
+        for row in r["comparison"]:
+            tol = "–" if row["tolerance"] is None else (
+                f"{100 * row['tolerance']:g} %" if row["tolerance_kind"] == "relative" else f"{row['tolerance']:g}")
+            spec = ".7f" if row["quantity"].startswith("J_") else ".4g" if "altitude" not in row["quantity"] else ",.0f"
+            within = {True: "yes", False: "**no**", None: "–"}[row["within"]]
+            lines.append(f"| {c} | {row['quantity']} | {_fmt(row['ours'], spec)} | {_fmt(row['paper'], spec)} | "
+                         f"{100 * row['relative_difference']:+.2f} % | {tol} | {within} |")
+    md = ("The paper's steady-state point of each case, evaluated in this model (P1–P2: trim, "
+          "Eq. 40; P3–P5: mass-varying cruise over the case's r_f). J_ss has no pass/fail "
+          "tolerance: I_sp, which the paper does not give, was backed out of it (MODEL.md).\n\n"
+          + "\n".join(lines))
+    return md, res
+
+
+def stage_table2(out_dir, cfg, progress):
+    from .commands import table2 as t2
+
+    with _log_context(out_dir, "table2") as sink:
+        res = t2.table2_results(sinks=sink, progress=progress)
+    d = os.path.join(out_dir, "table2")
+    t2.write_outputs(res, d)
+    md = "```\n" + t2.format_results(res) + "\n```\n\nFiles: `table2/` (JSON, CSV, Figs. 2–3)."
+    return md, res
+
+
+def stage_table5(out_dir, cfg, progress):
+    from .commands import table5 as t5
+
+    with _log_context(out_dir, "table5") as sink:
+        res = t5.table5_results(cfg=cfg, sinks=sink, progress=progress)
+    d = os.path.join(out_dir, "table5")
+    t5.write_outputs(res, d)
+    md = "```\n" + t5.format_results(res) + "\n```\n\nFiles: `table5/` (JSON, CSV, Figs. 4–12)."
+    return md, res
+
+
+def stage_exact(out_dir, cfg, progress):
+    from .commands import solve as sv
+
+    res = sv.solve_all(cfg=cfg, out_dir=out_dir, log_context=lambda name: _log_context(out_dir, name),
+                       progress=progress)
+    md = sv.format_report(res)
+    return md, res
+
+
+STAGES = {"steady": stage_steady, "table2": stage_table2, "table5": stage_table5, "exact": stage_exact}
+
+AUDIT = """\
+## Audit of the paper's claims
+
+* **Steady state.** This model has no interior optimum in Mach (J_ss falls with Mach through
+  centrifugal relief; MODEL.md item 1). The paper's steady points are reproduced as points
+  (α, L/D, heating, optimal altitude at the paper's Mach), not as optima over Mach.
+* **Table 5 sets** are nearly periodic in this model but not its optima (MODEL.md item 2);
+  optimizations run on an explicit, printed flight envelope.
+* **P5's 45 % saving** is mostly energy drawn down: the damped trajectory ends lower and slower
+  than it starts. The energy-corrected fuel per range (MODEL.md item 4) is the fair comparison;
+  the table above gives both. A pure glide satisfies the energy-ratio constraint, so "minimum
+  fuel" for P5 as stated is degenerate.
+"""
+
+
+def reproduce(out_dir: str = os.path.join("runs", "out"), stages=None, cfg: ModelConfig = DEFAULT,
+              progress=sys.stderr) -> dict:
+    """Run the stages, write ``report.md`` and ``reproduce.json``; return the summary dict.
+
+    ``summary["ok"]`` is False when any stage failed (its traceback is in the summary).
+    """
+    os.makedirs(out_dir, exist_ok=True)
+    stages = list(STAGES) if stages is None else list(stages)
+    summary = {"version": __version__, "model": cfg.as_dict(), "stages": {}, "ok": True}
+    sections = []
+    for name in stages:
+        t0 = time.perf_counter()
+        if progress:
+            print(f"[reproduce] {name} ...", file=progress, flush=True)
+        try:
+            md, res = STAGES[name](out_dir, cfg, progress)
+            status = "ok"
+        except Exception as exc:  # a failed stage is reported, the others still run
+            md, res, status = (f"**This stage failed**: `{type(exc).__name__}: {exc}`", None, "failed")
+            summary["ok"] = False
+            summary["stages"][name] = {"status": status, "error": traceback.format_exc()}
+        dt = time.perf_counter() - t0
+        if status == "ok":
+            summary["stages"][name] = {"status": status, "seconds": dt}
+            with open(os.path.join(out_dir, f"{name}.json"), "w") as f:
+                from .commands._common import dumps
+
+                f.write(dumps(res, indent=1))
+        if progress:
+            print(f"[reproduce] {name}: {status} ({dt:.1f} s)", file=progress, flush=True)
+        sections.append(f"## {name} ({status}, {dt:.1f} s)\n\n{md}\n")
+    report = ["# Reproduction of *Suboptimal Damped Periodic Cruise Trajectories for Hypersonic Flight*",
+              "", f"shooting {__version__}. Model configuration:", "", "```", str(cfg), "```", "",
+              "Paper numbers appear only as references, with the difference and the tolerance.", ""]
+    report += sections + [AUDIT]
+    with open(os.path.join(out_dir, "report.md"), "w") as f:
+        f.write("\n".join(report))
+    with open(os.path.join(out_dir, "reproduce.json"), "w") as f:
+        json.dump({k: v for k, v in summary.items()}, f, indent=1, default=str)
+    return summary
