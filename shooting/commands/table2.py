@@ -53,7 +53,7 @@ def _opt_entry(res: smd.SMDResult, paper_cost, rounding_rel) -> dict:
     ev = smd.evaluate(res.params, res.zeta, res.variant)
     return {**_vs_paper(ev, paper_cost, rounding_rel), "success": bool(res.success),
             "status": int(res.status), "message": res.message, "nit": int(res.nit),
-            "nfev": int(res.nfev), "free": list(res.free), "active_bounds": list(res.active_bounds),
+            "nfev": int(res.nfev), "kkt_residual": float(res.kkt_residual), "free": list(res.free), "active_bounds": list(res.active_bounds),
             "notes": list(res.notes)}
 
 
@@ -237,7 +237,8 @@ def format_results(res: dict) -> str:
         rows.append(["KE/PE(2pi) - KE/PE(0)", ""] + [_fmt(r[k]["energy_ratio_defect"], "{:+.3e}") for k, _ in cols])
         out += [f"{r['label']}  [{v}: {r['meaning']}]", _table(rows, head)]
         o = r["optimum"]
-        out.append(f"optimum: {o['message']} ({o['nit']} iterations); free {', '.join(o['free'])}"
+        out.append(f"optimum: {o['message']} ({o['nit']} iterations, KKT residual {o['kkt_residual']:.1e}); "
+                   f"free {', '.join(o['free'])}"
                    + (f"; active: {', '.join(o['active_bounds'])}" if o["active_bounds"] else ""))
         if "repaired" in r and "changed" in r["repaired"]:
             out.append(f"repaired: {r['repaired']['changed']} adjusted")

@@ -65,7 +65,7 @@ import time
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
-from scipy.optimize import OptimizeResult, brentq, minimize
+from scipy.optimize import OptimizeResult, brentq, lsq_linear, minimize
 
 from logging_tools import as_sink
 
@@ -313,6 +313,9 @@ class SMDResult(OptimizeResult):
         SLSQP reported success but the constraint defect exceeds ``ctol``.
     message : str
     nit, nfev : int
+    kkt_residual : float
+        ∞-norm of the Lagrangian gradient over the free variables off their
+        bounds, in scaled units (J/(F/4π) ≈ Δτ in rad; x0/x0_start).
     active_bounds : list of str
         E.g. ``["x0 at lower bound 0.0001", "tau_off - tau_on >= 0 (no force)"]``.
     notes : list of str
@@ -422,6 +425,8 @@ def optimize(variant: str, start: SMDParams, zeta: float = 0.10, *,
         raise InputError("free", "no design variable is free", ", ".join(FREE_NAMES))
     lo, hi = x0_bounds
     check_range("x0_bounds", np.array([lo, hi]), 0.0, None, lo_open=True)
+    if not lo < hi:
+        raise InputError("x0_bounds", f"lower bound {lo:g} is not below upper bound {hi:g}", "0 < lo < hi")
     sink = as_sink(sinks)
     full, fun, eq, bounds, z0 = _make_problem(variant, start, zeta, free, x0_bounds)
     z0 = np.clip(z0, [b[0] for b in bounds], [b[1] for b in bounds])
@@ -475,10 +480,11 @@ def optimize(variant: str, start: SMDParams, zeta: float = 0.10, *,
     if status == 0 and not ev["defect"] <= ctol:
         status, message = 10, _MESSAGES[10]
     active, notes = _active_and_notes(variant, p, free, x0_bounds, ev)
+    kkt = _kkt_residual(fun, cons, bounds, np.asarray(z, float)) if res is not None else np.nan
     result = SMDResult(
         params=p, cost=ev["cost"], defect=ev["defect"], defects={k: ev[k] for k in defects(p, zeta)},
         success=status == 0, status=status, message=message,
-        nit=int(getattr(res, "nit", 0) or 0), nfev=int(getattr(res, "nfev", 0) or 0),
+        kkt_residual=kkt, nit=int(getattr(res, "nit", 0) or 0), nfev=int(getattr(res, "nfev", 0) or 0),
         active_bounds=active, notes=notes, free=free, variant=variant, zeta=zeta,
         x=np.array([getattr(p, n) for n in free]))
     tr = trajectory(p, zeta)
@@ -488,6 +494,32 @@ def optimize(variant: str, start: SMDParams, zeta: float = 0.10, *,
                  "trajectory": {"x": tr["tau"], "y": np.vstack([tr["x"], tr["v"]])},
                  "wall_time_s": time.perf_counter() - t0})
     return result
+
+
+def _kkt_residual(fun, cons, bounds, z):
+    """∞-norm of ∇J − Aᵀλ over the free variables not on a bound (scaled units).
+
+    λ is fitted by least squares (equality multipliers free, multipliers of
+    active inequalities ≥ 0), so the residual does not depend on how SLSQP
+    split them where constraint gradients are parallel (e.g. a zero-width pulse).
+    The objective is scaled so that J/scale ≈ Δτ in rad, x0 by its start value.
+    """
+    rows, lo_l = [], []
+    for c in cons:
+        A = np.atleast_2d(c["jac"](z))
+        if c["type"] == "ineq":
+            A = A[np.atleast_1d(c["fun"](z)) <= 1e-10]
+        rows.append(A)
+        lo_l += [-np.inf if c["type"] == "eq" else 0.0] * A.shape[0]
+    A = np.vstack(rows)
+    lo, hi = np.array(bounds).T
+    free = ~((z <= lo + 1e-9 * np.maximum(1, abs(lo))) | (z >= hi - 1e-9 * np.maximum(1, abs(hi))))
+    g = np.asarray(_central_jac(fun)(z))[free]
+    if not free.any():
+        return 0.0
+    At = A.T[free]
+    lam = lsq_linear(At, g, bounds=(lo_l, np.inf)).x if A.shape[0] else np.zeros(0)
+    return float(np.max(np.abs(g - At @ lam)))
 
 
 def _active_and_notes(variant, p, free, x0_bounds, ev):

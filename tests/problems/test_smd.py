@@ -113,7 +113,7 @@ def test_optima_satisfy_constraints(variant):
         assert abs(d["v_defect"]) <= 1e-8
     if variant == "energy_ratio":
         assert abs(d["energy_ratio_defect"]) <= 1e-8
-    assert res.defect <= 1e-8
+    assert res.defect <= 1e-8 and res.kkt_residual <= 1e-8
     assert 0 <= res.params.tau_on <= res.params.tau_off <= 2 * np.pi
 
 
