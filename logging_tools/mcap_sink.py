@@ -85,8 +85,8 @@ class McapSink(FileSink):
             self._channels[topic] = self._writer.register_channel(topic, "json", sid)
             self._seq[topic] = 0
 
-    def _write(self, topic: str, payload: Mapping[str, Any]) -> None:
-        t = self._now_ns()
+    def _write(self, topic: str, payload: Mapping[str, Any], t: int | None = None) -> None:
+        t = self._now_ns() if t is None else t
         self._writer.add_message(self._channels[topic], log_time=t, publish_time=t,
                                  data=encoding.dumps(payload).encode(), sequence=self._seq[topic])
         self._seq[topic] += 1
@@ -120,9 +120,7 @@ class McapSink(FileSink):
         payload = {"timestamp": {"sec": t // 1_000_000_000, "nsec": t % 1_000_000_000},
                    "level": LOG_LEVELS.get(level.lower(), 0), "message": text,
                    "name": f"{self.name}/run{max(self.run, 0)}", "file": "", "line": 0}
-        self._writer.add_message(self._channels["/log"], log_time=t, publish_time=t,
-                                 data=encoding.dumps(payload).encode(), sequence=self._seq["/log"])
-        self._seq["/log"] += 1
+        self._write("/log", payload, t)
         if payload["level"] >= LOG_LEVELS["warning"]:
             self._writer.flush()
 

@@ -1,0 +1,370 @@
+"""Load MCAP and rerun telemetry files back into numpy arrays.
+
+>>> rec = load("runs/out/solve.mcap")          # or .rrd; the format is read from the magic bytes
+>>> rec.iterations["residual_norm"]            # (N,) float64
+>>> rec.final["trajectory"]["h_m"]             # (K,) named arrays, plus "x" and "y" (n, K)
+>>> rec.metadata["package"]["version"]
+
+A file holds one or more solves (*runs*); :class:`Recording` forwards
+``iterations``, ``final``, ``config`` to its last run, and ``runs`` lists all.
+A truncated MCAP file (a killed writer) is read up to its last complete chunk;
+``Recording.complete`` is then False and ``Recording.warning`` says what was lost.
+Files that are missing, empty or not telemetry raise
+:class:`shooting.errors.InputError` naming the file.
+"""
+from __future__ import annotations
+
+import io
+import os
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import encoding
+from .schemas import TOPICS
+
+__all__ = ["load", "load_mcap", "load_rrd", "Recording", "Run", "iterations_table", "named_states"]
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+RRD_MAGIC = b"RRF2"  # rerun's file header (RRF2 since 0.2x)
+
+
+def _input_error(path, problem, allowed=None):
+    from shooting.errors import InputError
+
+    return InputError(str(path), problem, allowed)
+
+
+def named_states(states: dict | None, names: list[str]) -> dict | None:
+    """``{"x", "y", ...}`` plus one ``(K,)`` entry per state name (views into ``y``)."""
+    if states is None:
+        return None
+    out = dict(states)
+    y = np.atleast_2d(np.asarray(states.get("y", np.empty((0, 0)))))
+    for i in range(y.shape[0]):
+        out.setdefault(names[i] if i < len(names) else f"y{i}", y[i])
+    return out
+
+
+def iterations_table(records: list[dict]) -> dict[str, Any]:
+    """Column arrays of iterate records: ``iteration`` (N,) int64, ``residual_norm``,
+    ``step_norm`` (NaN where None), ``wall_time_s`` (N,) float64, ``residual_norms``
+    ``{block: (N,)}`` (NaN where a record lacks the block), and one (N,) column per
+    further numeric key."""
+    n = len(records)
+
+    def col(key, rows=records):
+        return np.array([np.nan if r.get(key) is None else float(r[key]) for r in rows], dtype=float)
+
+    blocks: list[str] = []
+    extra: list[str] = []
+    for r in records:
+        blocks += [b for b in (r.get("residual_norms") or {}) if b not in blocks]
+        extra += [k for k, v in r.items() if k not in extra and k not in _BASE_KEYS
+                  and isinstance(v, (int, float)) and not isinstance(v, bool)]
+    out = {
+        "iteration": np.array([int(r["iteration"]) for r in records], dtype=np.int64),
+        "residual_norm": col("residual_norm"),
+        "step_norm": col("step_norm"),
+        "wall_time_s": col("wall_time_s"),
+        "residual_norms": {b: col(b, [r.get("residual_norms") or {} for r in records]) for b in blocks},
+    }
+    for k in extra:
+        out[k] = col(k)
+    assert all(len(v) == n for v in out.values() if isinstance(v, np.ndarray))
+    return out
+
+
+_BASE_KEYS = frozenset(("iteration", "residual_norm", "residual_norms", "step_norm", "wall_time_s", "run"))
+
+
+@dataclass
+class Run:
+    """One solve read back from a file.
+
+    Attributes
+    ----------
+    index : int
+        0-based run number within the file.
+    config : dict
+        The ``start`` info (solver, problem, options, model, state_names, x_name)
+        plus provenance (version, git_revision, started_utc).
+    records : list of dict
+        The iterate records in order (scalars; arrays decoded).
+    trajectories : dict
+        ``iteration -> {"nodes": ..., "trajectory": ..., "p": ...}`` for iterates
+        that carried states (MCAP only; the rerun file keeps them as plots).
+    final : dict or None
+        The finish record (status, success, message, niter, trajectory with named
+        arrays, ...); None when the file ends before the solve finished.
+    logs : list of (level, text)
+    """
+
+    index: int
+    config: dict = field(default_factory=dict)
+    records: list = field(default_factory=list)
+    trajectories: dict = field(default_factory=dict)
+    final: dict | None = None
+    logs: list = field(default_factory=list)
+
+    @property
+    def state_names(self) -> list[str]:
+        return list(self.config.get("state_names") or [])
+
+    @property
+    def iterations(self) -> dict[str, Any]:
+        """Column arrays of the iterates (see :func:`iterations_table`)."""
+        return iterations_table(self.records)
+
+    @property
+    def label(self) -> str:
+        return str(self.config.get("label") or (self.config.get("problem") or {}).get("name")
+                   or self.config.get("solver") or f"run {self.index}")
+
+    def _named(self):
+        if self.final is not None:
+            for key in ("trajectory", "nodes"):
+                if isinstance(self.final.get(key), dict):
+                    self.final[key] = named_states(self.final[key], self.state_names)
+        for states in self.trajectories.values():
+            for key in ("trajectory", "nodes"):
+                if isinstance(states.get(key), dict):
+                    states[key] = named_states(states[key], self.state_names)
+
+
+@dataclass
+class Recording:
+    """A telemetry file read back: its runs, file-level metadata, completeness."""
+
+    path: Path
+    format: str
+    runs: list
+    metadata: dict
+    complete: bool = True
+    warning: str | None = None
+
+    def _last(self) -> Run:
+        if not self.runs:
+            raise ValueError(f"{self.path}: no solve was recorded")
+        return self.runs[-1]
+
+    @property
+    def iterations(self):
+        return self._last().iterations
+
+    @property
+    def records(self):
+        return self._last().records
+
+    @property
+    def final(self):
+        return self._last().final
+
+    @property
+    def config(self):
+        return self._last().config
+
+
+def load(path) -> Recording:
+    """Load an MCAP or rerun telemetry file (the format is read from its first bytes)."""
+    p = Path(os.fspath(path))
+    try:
+        with open(p, "rb") as f:
+            head = f.read(8)
+    except OSError as exc:
+        raise _input_error(p, f"cannot read: {exc.strerror or exc}", "an existing .mcap or .rrd file") from None
+    if head.startswith(MCAP_MAGIC[:6]):
+        return load_mcap(p)
+    if head.startswith(RRD_MAGIC[:3]):
+        return load_rrd(p)
+    raise _input_error(p, "not an MCAP or rerun file (unknown leading bytes)" if head else "empty file",
+                       "a .mcap or .rrd file written by logging_tools")
+
+
+# ---------------------------------------------------------------------------------------- MCAP
+def _complete_prefix(data: bytes) -> tuple[int, int | None, int]:
+    """Byte length of the leading complete records, the opcode of a cut record, complete chunks."""
+    pos, n_chunks = len(MCAP_MAGIC), 0
+    while pos + 9 <= len(data):
+        opcode, length = struct.unpack_from("<BQ", data, pos)
+        end = pos + 9 + length
+        if end > len(data):
+            return pos, opcode, n_chunks
+        n_chunks += opcode == 0x06
+        pos = end
+        if opcode == 0x02:  # footer: the magic follows
+            return min(pos + len(MCAP_MAGIC), len(data)), None, n_chunks
+    return pos, (None if pos == len(data) else -1), n_chunks
+
+
+def load_mcap(path) -> Recording:
+    """Read an MCAP telemetry file with CRC validation, recovering a truncated one.
+
+    The file is read front to back (``mcap.stream_reader.StreamReader``, the
+    reader behind ``NonSeekingReader``), validating chunk CRCs and, for a
+    finished file, the data-section CRC.  A file cut short is read up to its
+    last complete record; ``warning`` tells how many bytes were lost and
+    whether the final record and summary are missing.
+    """
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Footer, Message, Metadata, Schema
+    from mcap.stream_reader import CRCValidationError, StreamReader
+
+    p = Path(os.fspath(path))
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise _input_error(p, f"cannot read: {exc.strerror or exc}", "an existing .mcap file") from None
+    if not data.startswith(MCAP_MAGIC):
+        raise _input_error(p, "not an MCAP file (bad magic)", "a .mcap file written by logging_tools")
+    good, cut_opcode, n_chunks = _complete_prefix(data)
+    channels: dict[int, str] = {}
+    metadata: dict[str, Any] = {}
+    runs: dict[int, Run] = {}
+    footer = False
+    reader = StreamReader(io.BytesIO(data[:good]), validate_crcs=True)
+    try:
+        for rec in reader.records:
+            if isinstance(rec, Schema):
+                continue
+            if isinstance(rec, Channel):
+                channels[rec.id] = rec.topic
+            elif isinstance(rec, Metadata):
+                _add_metadata(metadata, rec.name, dict(rec.metadata))
+            elif isinstance(rec, Message):
+                _add_message(runs, channels.get(rec.channel_id), rec.data)
+            elif isinstance(rec, Footer):
+                footer = True
+    except (McapError, CRCValidationError, struct.error, ValueError, EOFError) as exc:
+        if good == len(data) and cut_opcode is None:  # whole records, yet unreadable: corrupt
+            raise _input_error(p, f"corrupt MCAP file: {exc}", "a .mcap file written by logging_tools") from None
+    if not channels and not runs:
+        raise _input_error(p, "no telemetry channels (truncated before the first chunk, or not a "
+                              "logging_tools file)", "a .mcap file written by logging_tools")
+    unknown = set(channels.values()) - set(TOPICS)
+    if unknown and not runs:
+        raise _input_error(p, f"not a logging_tools file (topics {sorted(unknown)})",
+                           "a .mcap file written by logging_tools")
+    out = _recording(p, "mcap", runs, metadata)
+    if not footer:
+        out.complete = False
+        out.warning = _truncation_message(p, data, good, cut_opcode, n_chunks, out)
+    return out
+
+
+def _truncation_message(p, data, good, cut_opcode, n_chunks, rec: Recording) -> str:
+    lost = len(data) - good
+    what = {0x06: "an incomplete chunk (the iterate in flight)", None: "nothing of the data section"}
+    iters = [r.records[-1]["iteration"] for r in rec.runs if r.records]
+    last = f"last recorded iteration {iters[-1]}" if iters else "no iterate recorded"
+    unfinished = [r.index for r in rec.runs if r.final is None]
+    fin = (f"run(s) {unfinished} have no final record" if unfinished
+           else "every run has its final record")
+    return (f"{p}: truncated MCAP file (writer killed?): read {n_chunks} complete chunk(s), {last}; "
+            f"lost {lost} byte(s) after offset {good}: "
+            f"{what.get(cut_opcode, f'a partial record (opcode {cut_opcode:#04x})')}, "
+            f"and the summary/footer; {fin}")
+
+
+def _add_metadata(metadata: dict, name: str, d: dict) -> None:
+    run = d.pop("run", None)
+    if run is None:
+        metadata[name] = d
+    else:
+        metadata.setdefault("runs", {}).setdefault(int(run), {})[name] = d
+
+
+def _run(runs: dict, index) -> Run:
+    index = int(index or 0)
+    if index not in runs:
+        runs[index] = Run(index)
+    return runs[index]
+
+
+def _add_message(runs: dict, topic: str | None, raw: bytes | str) -> None:
+    if topic == "/solver/config":
+        cfg = encoding.loads(raw)
+        _run(runs, cfg.get("run")).config = cfg
+    elif topic == "/solver/iterate":
+        rec = encoding.decode_record(raw)
+        _run(runs, rec.pop("run", 0)).records.append(rec)
+    elif topic == "/solver/trajectory":
+        rec = encoding.loads(raw)
+        r = _run(runs, rec.pop("run", 0))
+        r.trajectories[int(rec.pop("iteration"))] = rec
+    elif topic == "/solver/final":
+        rec = encoding.decode_record(raw)
+        _run(runs, rec.pop("run", 0)).final = rec
+    elif topic == "/log":
+        msg = encoding.loads(raw)
+        level = {1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}.get(msg.get("level"), "unknown")
+        name = str(msg.get("name", ""))
+        run = int(name.rsplit("/run", 1)[1]) if "/run" in name and name.rsplit("/run", 1)[1].isdigit() else 0
+        _run(runs, run).logs.append((level, msg.get("message", "")))
+
+
+def _recording(p: Path, fmt: str, runs: dict, metadata: dict) -> Recording:
+    ordered = [runs[k] for k in sorted(runs)]
+    for r in ordered:
+        r._named()
+    return Recording(path=p, format=fmt, runs=ordered, metadata=metadata)
+
+
+# ---------------------------------------------------------------------------------------- rerun
+def load_rrd(path) -> Recording:
+    """Read a rerun recording written by :class:`~logging_tools.rerun_sink.RerunSink`.
+
+    Reads the exact records from the ``solver/config|iterate|final`` entities
+    (``rerun.chunk.RrdReader``); the plotted ``Scalars`` are not needed.
+    """
+    from rerun.chunk import RrdReader
+
+    p = Path(os.fspath(path))
+    if not p.is_file():
+        raise _input_error(p, "no such file", "an existing .rrd file")
+    try:
+        chunks = RrdReader(p).stream().to_chunks()
+    except Exception as exc:  # noqa: BLE001 - the reader raises several binding-level types
+        raise _input_error(p, f"unreadable rerun file: {exc}".splitlines()[0],
+                           "a .rrd file written by logging_tools") from None
+    runs: dict[int, Run] = {}
+    metadata: dict[str, Any] = {}
+    rows = []  # (order key, topic, json text)
+    for ch in chunks:
+        ent = ch.entity_path.lstrip("/")
+        prefix, _, rest = ent.partition("/") if ent.startswith("run_") else ("", "", ent)
+        run = int(prefix[4:]) if prefix else 0
+        topic = {"solver/config": "/solver/config", "solver/iterate": "/solver/iterate",
+                 "solver/final": "/solver/final", "log": "/log"}.get(rest)
+        if topic is None:
+            continue
+        rb = ch.to_record_batch()
+        names = rb.schema.names
+        it = rb.column(names.index("iteration")).to_pylist() if "iteration" in names else [None] * rb.num_rows
+        if topic == "/log":
+            texts = rb.column(names.index("TextLog:text")).to_pylist()
+            levels = (rb.column(names.index("TextLog:level")).to_pylist()
+                      if "TextLog:level" in names else [[None]] * rb.num_rows)
+            for i, t, lv in zip(it, texts, levels):
+                rows.append(((run, i if i is not None else -1), "/log", (run, (lv or [None])[0], t[0])))
+            continue
+        col = rb.column(names.index("json")).to_pylist()
+        for i, js in zip(it, col):
+            rows.append(((run, i if i is not None else -1), topic, js[0]))
+    order = {"/solver/config": 0, "/solver/iterate": 1, "/log": 2, "/solver/final": 3}
+    rows.sort(key=lambda r: (r[0][0], order[r[1]], r[0][1]))
+    for _, topic, payload in rows:
+        if topic == "/log":
+            run, level, text = payload
+            _run(runs, run).logs.append((str(level or "INFO").lower().replace("warn", "warning"), text))
+        else:
+            _add_message(runs, topic, payload)
+    if not runs:
+        raise _input_error(p, "no solver records (not written by logging_tools?)",
+                           "a .rrd file written by logging_tools")
+    first = runs[min(runs)].config
+    metadata["package"] = {k: first.get(k) for k in ("package", "version", "git_revision", "git_dirty")}
+    return _recording(p, "rrd", runs, metadata)

@@ -1,0 +1,231 @@
+"""rerun telemetry sink: a headless ``.rrd`` recording (``rerun-sdk==0.41.*``), no viewer.
+
+Entity paths (``P`` is empty for the first solve in the file, ``run_<k>/`` for
+solve ``k >= 1``):
+
+==================================  =============  ==========================================
+entity                              timeline       content
+==================================  =============  ==========================================
+``P/convergence/log10_residual_norm``  iteration   ``rr.Scalars``: log10 of the residual norm
+``P/convergence/log10_<block>``     iteration      log10 of each block norm, of the step norm
+``P/iterate/<key>``                 iteration      further scalar keys (objective, ...)
+``P/trajectory/<name>/iter_<k>``    range          dense state ``name`` of iterate ``k``
+``P/trajectory/<name>/final``       range          the final trajectory (``rr.Scalars``)
+``P/log``                           iteration      ``rr.TextLog`` of ``sink.log`` calls
+``P/metadata``                      static         ``rr.TextDocument``: problem, options, model
+``P/solver/config|iterate|final``   static / it.   ``rr.AnyValues(json=...)``: the exact
+                                                   records, read back by ``logging_tools.replay``
+==================================  =============  ==========================================
+
+``name`` is a state name from ``info["state_names"]`` (``h_m``, ``gamma_rad``, ...)
+or a further named ``(K,)`` array of the trajectory (``Mach``, ``alpha_deg``,
+``throttle``).  The ``range`` timeline is an integer sequence in metres (when
+``x_name`` ends in ``_m``; ``_s`` gives a duration timeline; otherwise the
+sample index).  A default blueprint (convergence, trajectory grid, log,
+metadata) is sent at every start and whenever new series appear.
+"""
+from __future__ import annotations
+
+import json
+import math
+import uuid
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from . import encoding
+from ._filesink import FileSink, split_record
+from .provenance import git_revision, package_version, provenance, utc_now
+
+__all__ = ["RerunSink", "x_timeline", "LABELS"]
+
+#: view titles for common names (anything else is shown as is)
+LABELS = {
+    "h_m": "altitude h [m]", "V_m_s": "speed V [m/s]", "gamma_rad": "flight-path angle γ [rad]",
+    "gamma_deg": "flight-path angle γ [deg]", "alpha_rad": "angle of attack α [rad]",
+    "alpha_deg": "angle of attack α [deg]", "Mach": "Mach", "M": "Mach", "throttle": "throttle",
+    "m_kg": "mass [kg]", "x_m": "range [m]",
+}
+
+_LEVELS = {"debug": "DEBUG", "info": "INFO", "warning": "WARN", "warn": "WARN", "error": "ERROR",
+           "critical": "CRITICAL", "fatal": "CRITICAL"}
+
+
+def x_timeline(x_name: str) -> tuple[str, str]:
+    """``(timeline name, kind)`` for the independent variable ``x_name``.
+
+    ``kind`` is ``"metres"`` (integer sequence of rounded metres, for names
+    ending in ``_m``: ``range_m`` gives the ``range`` timeline), ``"seconds"``
+    (a duration timeline, names ending in ``_s``) or ``"index"`` (the sample
+    index, a sequence timeline named ``x_name``).
+    """
+    if x_name.endswith("_m"):
+        return x_name[:-2] or "range", "metres"
+    if x_name.endswith("_s"):
+        return x_name[:-2] or "time", "seconds"
+    return x_name or "x", "index"
+
+
+def _log10(v) -> float:
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return math.log10(v) if v > 0 and math.isfinite(v) else math.nan
+
+
+class RerunSink(FileSink):
+    """Write one or more solves to a rerun recording file (``.rrd``).
+
+    Parameters
+    ----------
+    path : str or path-like
+        Output ``.rrd`` file (overwritten).
+    name : str
+        rerun application id.
+    close_on_finish : bool
+        Finish the recording when the solver calls ``finish``.
+    iterate_trajectories : bool
+        Log the dense trajectory of every iterate (``trajectory/<name>/iter_<k>``).
+    flush_every : int
+        Ask the recording to flush every this many iterates (non-blocking);
+        ``close`` always flushes and waits.
+    """
+
+    format = "rrd"
+
+    def __init__(self, path, *, name: str = "solve", close_on_finish: bool = True,
+                 iterate_trajectories: bool = True, flush_every: int = 1):
+        super().__init__(path, name=name, close_on_finish=close_on_finish)
+        self.iterate_trajectories = bool(iterate_trajectories)
+        self.flush_every = max(int(flush_every), 1)
+        self._rec = rr.RecordingStream(self.name, recording_id=uuid.uuid4(), send_properties=True)
+        self._rec.save(str(self.path))
+        self._rec.send_recording_name(self.name)
+        self._runs: list[dict] = []  # per run: prefix, label, series names (for the blueprint)
+        self._rec.log("package", rr.TextDocument(_markdown("package", provenance()),
+                                                 media_type=rr.MediaType.MARKDOWN), static=True)
+
+    # -- helpers -------------------------------------------------------------------------
+    @property
+    def _p(self) -> str:
+        return "" if self.run <= 0 else f"run_{self.run:03d}/"
+
+    def _index(self, x) -> rr.TimeColumn:
+        tl, kind = x_timeline(self.info["x_name"])
+        x = np.asarray(x, dtype=float)
+        if kind == "metres":
+            return rr.TimeColumn(tl, sequence=np.rint(x).astype(np.int64))
+        if kind == "seconds":
+            return rr.TimeColumn(tl, duration=x)
+        return rr.TimeColumn(tl, sequence=np.arange(x.size, dtype=np.int64))
+
+    def _series(self, states: dict) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """``(name, x, values)`` for each state and further named array of a trajectory."""
+        x = np.asarray(states["x"], dtype=float).ravel()
+        y = np.atleast_2d(np.asarray(states["y"], dtype=float))
+        names = list(self.info["state_names"]) or [f"y{i}" for i in range(y.shape[0])]
+        names += [f"y{i}" for i in range(len(names), y.shape[0])]
+        out = [(names[i], x, y[i]) for i in range(y.shape[0])]
+        for k, v in states.items():
+            v = np.asarray(v)
+            if k not in ("x", "y") and v.shape == x.shape and v.dtype.kind in "fiu":
+                out.append((k, x, v.astype(float)))
+        return out
+
+    def _log_states(self, states: dict, leaf: str) -> None:
+        run = self._runs[-1]
+        for name, x, v in self._series(states):
+            if name not in run["names"]:
+                run["names"].append(name)
+                run["dirty"] = True
+            ent = f"{self._p}trajectory/{rr.escape_entity_path_part(name)}/{leaf}"
+            self._rec.send_columns(ent, indexes=[self._index(x)], columns=rr.Scalars.columns(scalars=v))
+
+    def _send_blueprint(self) -> None:
+        tabs = [_run_layout(r, self.info["x_name"]) for r in self._runs]
+        root = tabs[0] if len(tabs) == 1 else rrb.Tabs(*tabs, name="runs")
+        self._rec.send_blueprint(rrb.Blueprint(root, rrb.TimePanel(timeline="iteration"),
+                                               collapse_panels=False))
+        self._runs[-1]["dirty"] = False
+
+    # -- FileSink hooks -------------------------------------------------------------------
+    def _start(self, info):
+        rev, dirty = git_revision()
+        config = {**info, "run": self.run, "label": self.label, "package": "shooting",
+                  "version": package_version(), "git_revision": rev, "git_dirty": dirty,
+                  "started_utc": utc_now()}
+        p = self._p
+        self._rec.log(f"{p}solver/config", rr.AnyValues(json=encoding.dumps(config)), static=True)
+        shown = {k: info.get(k) for k in ("solver", "problem", "options", "model", "state_names", "x_name")}
+        self._rec.log(f"{p}metadata", rr.TextDocument(_markdown(self.label, encoding.to_jsonable(shown)),
+                                                      media_type=rr.MediaType.MARKDOWN), static=True)
+        self._runs.append({"prefix": p, "label": self.label, "names": list(info["state_names"]),
+                           "dirty": True})
+        self._send_blueprint()
+
+    def _iterate(self, record):
+        scalars, states = split_record(record)
+        rec, p = self._rec, self._p
+        rec.set_time("iteration", sequence=int(record["iteration"]))
+        rec.log(f"{p}solver/iterate", rr.AnyValues(json=encoding.dumps({**scalars, "run": self.run})))
+        rec.log(f"{p}convergence/log10_residual_norm", rr.Scalars(_log10(record["residual_norm"])))
+        for block, v in (record.get("residual_norms") or {}).items():
+            rec.log(f"{p}convergence/log10_{rr.escape_entity_path_part(str(block))}", rr.Scalars(_log10(v)))
+        if record.get("step_norm") is not None:
+            rec.log(f"{p}convergence/log10_step_norm", rr.Scalars(_log10(record["step_norm"])))
+        for k, v in scalars.items():
+            if k not in _ITERATE_KEYS and isinstance(v, (int, float, np.number)) and not isinstance(v, bool):
+                rec.log(f"{p}iterate/{rr.escape_entity_path_part(k)}", rr.Scalars(float(v)))
+        traj = states.get("trajectory") or states.get("nodes")
+        if traj is not None and self.iterate_trajectories:
+            self._log_states(traj, f"iter_{int(record['iteration']):04d}")
+            if self._runs[-1]["dirty"]:
+                self._send_blueprint()
+        if (self.n_iterates + 1) % self.flush_every == 0:
+            rec.flush(timeout_sec=0.0)
+
+    def _log(self, level, text):
+        self._rec.log(f"{self._p}log", rr.TextLog(text, level=_LEVELS.get(level.lower(), level.upper())))
+
+    def _finish(self, final):
+        scalars, states = split_record(final)
+        p = self._p
+        self._rec.log(f"{p}solver/final",
+                      rr.AnyValues(json=encoding.dumps({**scalars, **states, "run": self.run})), static=True)
+        if "trajectory" in states:
+            self._log_states(states["trajectory"], "final")
+        if self._runs and self._runs[-1]["dirty"]:
+            self._send_blueprint()
+        self._rec.flush(timeout_sec=0.0)
+
+    def _close(self):
+        try:
+            self._rec.flush()
+        finally:
+            self._rec.disconnect()
+
+
+_ITERATE_KEYS = frozenset(("iteration", "residual_norm", "residual_norms", "step_norm", "wall_time_s"))
+
+
+def _markdown(title: str, data) -> str:
+    return f"# {title}\n\n```json\n{json.dumps(data, indent=2, default=str)}\n```\n"
+
+
+def _run_layout(run: dict, x_name: str):
+    """The blueprint of one run: convergence + log, trajectory grid, metadata."""
+    p = "/" + run["prefix"]
+    tl = x_timeline(x_name)[0]
+    views = [rrb.TimeSeriesView(origin=f"{p}trajectory/{rr.escape_entity_path_part(n)}",
+                                name=f"{LABELS.get(n, n)} vs {tl}") for n in run["names"]]
+    convergence = rrb.Vertical(
+        rrb.TimeSeriesView(origin=f"{p}convergence", name="log10 residual norms vs iteration"),
+        rrb.TextLogView(origin=f"{p}log", name="log"),
+        row_shares=[3, 1], name="Convergence (timeline: iteration)")
+    tabs = [convergence]
+    if views:
+        tabs.append(rrb.Grid(*views, name=f"Trajectory (timeline: {tl})"))
+    tabs.append(rrb.TextDocumentView(origin=f"{p}metadata", name="Metadata"))
+    return rrb.Tabs(*tabs, name=run["label"])
