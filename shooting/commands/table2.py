@@ -223,7 +223,7 @@ def format_results(res: dict) -> str:
            f"paper values are references from {TABLE2_SOURCE}; all other columns computed here", ""]
     for v, r in res["variants"].items():
         cols = [(k, h) for k, h in _COLUMNS if "cost" in r[k]]
-        head = ["quantity", "paper (ref)"] + [h for _, h in cols]
+        head = ["quantity", "paper (ref)"] + [h + ("" if r[k].get("success", True) else " FAILED") for k, h in cols]
         rows = [[lab, _fmt(r["paper"][key], f)] + [_fmt(r[k]["params"][key], f) for k, _ in cols]
                 for key, lab, f in _ROWS]
         rows.append(["cost J, Eq. 16", _fmt(r["paper"]["cost"])] + [_fmt(r[k]["cost"]) for k, _ in cols])
@@ -240,11 +240,11 @@ def format_results(res: dict) -> str:
         out.append(f"optimum: {o['message']} ({o['nit']} iterations, KKT residual {o['kkt_residual']:.1e}); "
                    f"free {', '.join(o['free'])}"
                    + (f"; active: {', '.join(o['active_bounds'])}" if o["active_bounds"] else ""))
-        if "repaired" in r and "changed" in r["repaired"]:
-            out.append(f"repaired: {r['repaired']['changed']} adjusted")
+        rep = r["repaired"]
+        out.append(f"repaired: {rep['changed']} adjusted" if "changed" in rep else f"repaired: none ({rep['message']})")
         if "optimum_state_periodic" in r:
             s = r["optimum_state_periodic"]
-            out.append(f"with xdot(2pi) = xdot(0) too: J = {s['cost']:.4e} ({s['cost_diff_rel_vs_paper']:+.2%} vs "
+            out.append(f"with xdot(2pi) = xdot(0) too{'' if s['success'] else ' (FAILED)'}: J = {s['cost']:.4e} ({s['cost_diff_rel_vs_paper']:+.2%} vs "
                        f"paper), defect {s['defect']:.1e}, {s['message']}")
         out.append("")
     zf = res["zeta_fit_x_periodic"]

@@ -333,7 +333,12 @@ _MESSAGES = {
     1: "function evaluation failed (NaN/inf): the start is outside the model's range; "
        "check x0 (|v| must stay below 2 on the on-arc)",
     2: "more equality constraints than free variables: free more of x0, tau_on, tau_off",
+    3: "LSQ subproblem iteration limit: the problem is badly scaled or nearly infeasible at this zeta",
     4: "inequality constraints incompatible: try a start closer to feasibility (see repair())",
+    5: "singular matrix E in the LSQ subproblem: the constraint is degenerate here; try another start",
+    6: "singular matrix C in the LSQ subproblem: the constraint may be infeasible with F fixed at this "
+       "zeta (heavy damping: one pulse cannot restore x(0)); lower zeta or raise F",
+    7: "rank-deficient equality constraints: the constraint is degenerate here; try another start",
     8: "positive directional derivative in line search: try a feasible start (repair()) or a larger ftol",
     9: "iteration limit reached: raise maxiter",
     10: "SLSQP stopped, but the constraint defect exceeds ctol: start from repair() or tighten ftol",

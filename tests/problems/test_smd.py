@@ -199,6 +199,10 @@ def test_failed_solve_reports_status_not_raise():
     assert rec.events[-1][0] == "finish" and rec.events[-1][1]["success"] is False
     res = smd.optimize("x_periodic", published("x_periodic"), ZETA, maxiter=1)
     assert not res.success and res.status == 9 and "maxiter" in res.message
+    # heavy damping: F_nd/(1+a²) < x0, one pulse cannot restore x(0); reported, not raised
+    assert not smd.repair("x_periodic", published("x_periodic"), 0.9)["ok"]
+    res = smd.optimize("x_periodic", published("x_periodic"), 0.9)
+    assert not res.success and res.defect > 1e-8 and res.message
 
 
 @pytest.mark.parametrize("call, field", [
