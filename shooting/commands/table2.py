@@ -12,12 +12,11 @@ import csv
 import json
 import os
 import sys
-from contextlib import nullcontext
 from dataclasses import replace
 
 import numpy as np
 
-import logging_tools
+from logging_tools import add_log_arguments, open_sinks
 
 from ..errors import check_range
 from ..problems import smd
@@ -354,22 +353,14 @@ def register(sub):
     p.add_argument("--no-out", action="store_true", help="write no files")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress display on stderr")
-    if hasattr(logging_tools, "add_log_arguments"):
-        logging_tools.add_log_arguments(p)
+    add_log_arguments(p)
     p.set_defaults(func=run)
-
-
-def _open_sinks(args):
-    mcap, rrd = getattr(args, "mcap", None), getattr(args, "rrd", None)
-    if (mcap or rrd) and hasattr(logging_tools, "open_sinks"):
-        return logging_tools.open_sinks(mcap=mcap, rrd=rrd, name="table2")
-    return nullcontext(None)
 
 
 def run(args) -> int:
     zeta = float(check_range("zeta", args.zeta, 0.0, 1.0, hi_open=True))
     progress = None if args.quiet else sys.stderr
-    with _open_sinks(args) as sink:
+    with open_sinks(mcap=args.mcap, rrd=args.rrd, name="table2") as sink:
         res = table2_results(zeta, sinks=sink, progress=progress)
     if not args.no_out:
         res["files"] = write_outputs(res, args.out)

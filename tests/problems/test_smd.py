@@ -262,3 +262,16 @@ def test_cli_bad_zeta_exit_2(z):
     assert rc == 2 and out == ""
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "zeta" in lines[0] and "Traceback" not in err
+
+
+def test_cli_table2_writes_telemetry(tmp_path):
+    from logging_tools import load
+
+    m, r = tmp_path / "t2.mcap", tmp_path / "t2.rrd"
+    rc, out, err = cli("--json", "--no-out", "--quiet", "--mcap", str(m), "--rrd", str(r))
+    assert rc == 0, err
+    json.loads(out)                                                          # stdout stays one JSON object
+    rec = load(m)
+    assert rec.complete and len(rec.runs) == 3                               # x_periodic, state_periodic, energy_ratio
+    assert all(run.final["success"] for run in rec.runs)
+    assert r.stat().st_size > 0
