@@ -1,0 +1,181 @@
+"""The user's right-hand side and boundary conditions behind one internal interface.
+
+The engine calls, with ``x`` of shape (M,), ``y`` of shape (n, M), ``p`` of
+shape (k,) and ``arc`` an int array of shape (M,) (all zeros for single-arc
+problems):
+
+* ``model.f(x, y, p, arc) -> (n, M)``
+* ``model.f_jac(x, y, p, arc) -> f (n, M), df_dy (M, n, n), df_dp (M, n, k)``
+
+Without a user ``fun_jac`` the Jacobian is a central difference, vectorized
+over the columns: one call of ``fun`` on ``(1 + 2 n) M`` columns gives ``f``
+and ``df_dy`` (step ``eps**(1/3) max(1, |y|)``, error O(1e-10) relative); each
+unknown parameter that ``fun`` depends on costs two further calls.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["UserModel", "BoundaryConditions", "FD_STEP"]
+
+FD_STEP = np.finfo(float).eps ** (1.0 / 3.0)
+
+
+class UserModel:
+    """Adapter for ``fun`` / ``fun_jac`` with scipy's calling conventions.
+
+    Parameters
+    ----------
+    fun, fun_jac : callable
+        ``fun(x, y)``, ``fun(x, y, p)`` or, for multi-arc problems, ``fun(x, y, p, arc)``.
+        ``fun_jac`` has the same arguments and returns ``df_dy`` (n, n, M), and
+        with parameters ``(df_dy, df_dp)`` with ``df_dp`` (n, k, M).
+    n, k : int
+        State and parameter dimensions.
+    multiarc : bool
+        Pass the arc labels as the fourth argument.
+    p_free : sequence of int, optional
+        The parameters ``fun`` depends on (default all); the others have zero
+        ``df_dp`` (switching points of multi-arc problems).
+    """
+
+    def __init__(self, fun, fun_jac, n, k, multiarc=False, p_free=None):
+        self.fun, self.fun_jac = fun, fun_jac
+        self.n, self.k, self.multiarc = n, k, multiarc
+        self.p_free = list(range(k)) if p_free is None else list(p_free)
+        self.ncalls = 0  # calls of fun
+        self.ncols = 0  # columns evaluated by fun
+        self.njac = 0  # calls of fun_jac
+
+    def _call(self, x, y, p, arc):
+        self.ncalls += 1
+        self.ncols += x.shape[0]
+        if self.multiarc:
+            out = self.fun(x, y, p, arc)
+        elif self.k:
+            out = self.fun(x, y, p)
+        else:
+            out = self.fun(x, y)
+        return np.asarray(out, dtype=float)
+
+    def f(self, x, y, p, arc):
+        """Right-hand side, (n, M)."""
+        return self._call(x, y, p, arc)
+
+    def f_jac(self, x, y, p, arc):
+        """Right-hand side and its Jacobians in engine layout (M first)."""
+        if self.fun_jac is not None:
+            f = self._call(x, y, p, arc)
+            self.njac += 1
+            if self.multiarc:
+                out = self.fun_jac(x, y, p, arc)
+            elif self.k:
+                out = self.fun_jac(x, y, p)
+            else:
+                out = self.fun_jac(x, y)
+            if self.k:
+                dfdy, dfdp = out
+                dfdp = np.moveaxis(np.asarray(dfdp, float), 2, 0)
+            else:
+                dfdy = out
+                dfdp = np.zeros((x.shape[0], self.n, 0))
+            return f, np.moveaxis(np.asarray(dfdy, float), 2, 0), dfdp
+        return self.f_jac_fd(x, y, p, arc)
+
+    def f_jac_fd(self, x, y, p, arc):
+        """Central-difference ``f``, ``df_dy``, ``df_dp`` (one call for f and df_dy)."""
+        n, M = y.shape
+        d = FD_STEP * np.maximum(1.0, np.abs(y))  # (n, M)
+        yb = np.empty((n, 2 * n + 1, M))
+        yb[:] = y[:, None, :]
+        i = np.arange(n)
+        yb[i, 1 + i, :] += d
+        yb[i, 1 + n + i, :] -= d
+        dd = yb[i, 1 + i, :] - yb[i, 1 + n + i, :]  # exactly representable steps, (n, M)
+        xb = np.broadcast_to(x, (2 * n + 1, M)).reshape(-1)
+        ab = np.broadcast_to(arc, (2 * n + 1, M)).reshape(-1)
+        fb = self._call(xb, yb.reshape(n, -1), p, ab).reshape(n, 2 * n + 1, M)
+        f = fb[:, 0, :]
+        dfdy = (fb[:, 1:n + 1, :] - fb[:, n + 1:, :]) / dd[None, :, :]  # (n, n, M)
+        dfdp = np.zeros((M, n, self.k))
+        for q in self.p_free:
+            dq = FD_STEP * max(1.0, abs(p[q]))
+            pp = p.copy()
+            pp[q] += dq
+            fp = self._call(x, y, pp, arc)
+            pm = p.copy()
+            pm[q] -= dq
+            fm = self._call(x, y, pm, arc)
+            dfdp[:, :, q] = ((fp - fm) / (pp[q] - pm[q])).T
+        return f, np.moveaxis(dfdy, 2, 0), dfdp
+
+
+class BoundaryConditions:
+    """Adapter for ``bc`` / ``bc_jac``.
+
+    ``bc(ya, yb)``, ``bc(ya, yb, p)`` or, multi-arc, ``bc(ya, yb, p, ys)`` with
+    ``ys`` (n, n_switch) the states at the switching points.  ``jac`` returns
+    the derivatives with respect to ``ya``, ``yb``, ``ys`` and ``p`` as arrays
+    of shape (r, n), (r, n), (r, n, n_switch), (r, k); analytic when
+    ``bc_jac`` is given (``dbc_dya, dbc_dyb[, dbc_dp[, dbc_dys]]``), else
+    central differences.
+    """
+
+    def __init__(self, bc, bc_jac, n, k, n_switch=None):
+        self.bc, self.bc_jac = bc, bc_jac
+        self.n, self.k = n, k
+        self.multiarc = n_switch is not None
+        self.ns = n_switch or 0
+        self.ncalls = 0
+
+    def __call__(self, ya, yb, p, ys):
+        self.ncalls += 1
+        if self.multiarc:
+            out = self.bc(ya, yb, p, ys)
+        elif self.k:
+            out = self.bc(ya, yb, p)
+        else:
+            out = self.bc(ya, yb)
+        return np.asarray(out, dtype=float).reshape(-1)
+
+    def jac(self, ya, yb, p, ys, r0=None):
+        """Derivatives (dya, dyb, dys, dp) of the residual vector."""
+        n, k, ns = self.n, self.k, self.ns
+        if self.bc_jac is not None:
+            if self.multiarc:
+                out = self.bc_jac(ya, yb, p, ys)
+            elif k:
+                out = self.bc_jac(ya, yb, p)
+            else:
+                out = self.bc_jac(ya, yb)
+            out = [np.asarray(o, dtype=float) for o in out]
+            r = out[0].shape[0]
+            dya, dyb = out[0], out[1]
+            dp = out[2] if k else np.zeros((r, 0))
+            dys = out[3] if self.multiarc else np.zeros((r, n, 0))
+            return dya, dyb, dys.reshape(r, n, ns), dp.reshape(r, k)
+        w0 = np.concatenate([ya, yb, ys.T.reshape(-1), p])
+
+        def split(w):
+            return w[:n], w[n:2 * n], w[2 * n:2 * n + n * ns].reshape(ns, n).T, w[2 * n + n * ns:]
+
+        cols = []
+        for j in range(w0.size):
+            dj = FD_STEP * max(1.0, abs(w0[j]))
+            wp = w0.copy()
+            wp[j] += dj
+            wm = w0.copy()
+            wm[j] -= dj
+            cols.append((self(*split(wp)) - self(*split(wm))) / (wp[j] - wm[j]))
+        D = np.array(cols).T
+        r = D.shape[0]
+        return (D[:, :n], D[:, n:2 * n], D[:, 2 * n:2 * n + n * ns].reshape(r, ns, n).transpose(0, 2, 1),
+                D[:, 2 * n + n * ns:])
+
+
+def check_fun_output(f, n, M, name="fun"):
+    """Raise InputError unless ``f`` has shape (n, M)."""
+    if f.shape != (n, M):
+        raise InputError(name, f"returned shape {f.shape}", f"(n, m) = ({n}, {M})")

@@ -1,0 +1,265 @@
+"""Lockstep DOP853 integration of many segments at once, in normalized time.
+
+Every shooting segment ``[x_i, x_i + h_i]`` is mapped to ``tau`` in ``[0, 1]``
+(``x = x_i + tau h_i``), so that all segments (and all sensitivity columns) form
+one array ``Z`` of shape ``(M, N)`` advanced by one vectorized call of the
+right-hand side per Runge-Kutta stage.  Each segment has its own step size
+``dtau_i``; all segments take their steps together ("lockstep"), accept or
+reject them individually and stop when they reach ``tau = 1``.
+
+The method is the explicit Runge-Kutta pair of Dormand and Prince of order 8
+with the 5(3) error estimator and the order-7 dense output of Hairer, Norsett
+and Wanner, *Solving Ordinary Differential Equations I*, 2nd ed., Sec. II.10
+(code DOP853).  The coefficients are read from scipy's table.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+__all__ = ["integrate_lockstep", "LockstepResult", "DenseSegments"]
+
+_NS = _dop.N_STAGES  # 12 stages; stage 13 is f at the new point (FSAL)
+_A = _dop.A[:_NS, :_NS]
+_B = _dop.B
+_C = _dop.C[:_NS]
+_E3 = _dop.E3
+_E5 = _dop.E5
+_A_EXTRA = _dop.A[_NS + 1:]
+_C_EXTRA = _dop.C[_NS + 1:]
+_D = _dop.D
+_ORDER_EXP = -1.0 / 8.0  # the step-size exponent of the 7th-order estimator
+_SAFETY = 0.9
+_MIN_FACTOR = 0.2
+_MAX_FACTOR = 10.0
+
+# failure codes
+OK, NONFINITE, UNDERFLOW, MAX_STEPS = 0, 1, 2, 3
+
+
+@dataclass
+class LockstepResult:
+    """What :func:`integrate_lockstep` returns.
+
+    Attributes
+    ----------
+    z : (M, N) ndarray
+        The augmented states at ``tau = 1``.
+    failure : int
+        ``OK`` (0), ``NONFINITE``, ``UNDERFLOW`` or ``MAX_STEPS``.
+    failed_segment : int or None
+        First segment responsible for ``failure``.
+    first_step : (M,) ndarray
+        The step the controller proposed after each segment's first accepted
+        step (a warm start for the next integration of similar data).
+    n_steps : (M,) ndarray of int
+        Accepted steps per segment.
+    n_stages : int
+        Right-hand side evaluations (vectorized calls).
+    dense : DenseSegments or None
+        Dense output of the state components, when requested.
+    steps : list of (tau, y) pairs
+        With ``record=True``: the accepted step end points, per lockstep step
+        ``(tau (M,), y (M, n_err))`` with NaN in ``tau`` for segments that did
+        not accept.
+    """
+
+    z: np.ndarray
+    failure: int = OK
+    failed_segment: int | None = None
+    first_step: np.ndarray | None = None
+    n_steps: np.ndarray | None = None
+    n_stages: int = 0
+    dense: "DenseSegments | None" = None
+    steps: list = field(default_factory=list)
+
+
+class DenseSegments:
+    """Order-7 DOP853 interpolants of all accepted steps of all segments.
+
+    Parameters
+    ----------
+    seg : (K,) int ndarray
+        Segment of each step.
+    tau0, dtau : (K,) ndarray
+        Normalized start and length of each step.
+    y0 : (K, n) ndarray
+        State at the start of each step.
+    F : (7, K, n) ndarray
+        Interpolation coefficients (Hairer's ``contd8``).
+    """
+
+    def __init__(self, seg, tau0, dtau, y0, F):
+        self.seg, self.tau0, self.dtau, self.y0, self.F = seg, tau0, dtau, y0, F
+
+    def evaluate(self, k, s):
+        """State at local coordinate ``s`` in ``[0, 1]`` of steps ``k``; returns (len(k), n)."""
+        s = s[:, None]
+        y = np.zeros((len(k), self.F.shape[2]))
+        for i, f in enumerate(self.F[::-1, k]):
+            y += f
+            y *= s if i % 2 == 0 else 1.0 - s
+        return y + self.y0[k]
+
+
+def _rms(v):
+    return np.sqrt(np.mean(v * v, axis=1))
+
+
+def initial_steps(rhs, z0, k0, n_err, rtol, atol):
+    """Starting normalized step per segment (Hairer's heuristic, vectorized), (M,)."""
+    y0 = z0[:, :n_err]
+    f0 = k0[:, :n_err]
+    scale = atol + np.abs(y0) * rtol
+    d0 = _rms(y0 / scale)
+    d1 = _rms(f0 / scale)
+    h0 = np.where((d0 < 1e-5) | (d1 < 1e-5), 1e-6, 0.01 * d0 / np.maximum(d1, 1e-300))
+    h0 = np.minimum(h0, 1.0)
+    z1 = z0 + h0[:, None] * k0
+    f1 = rhs(h0, z1)[:, :n_err]
+    d2 = _rms((f1 - f0) / scale) / h0
+    dmax = np.maximum(d1, d2)
+    h1 = np.where(dmax <= 1e-15, np.maximum(1e-6, h0 * 1e-3), (0.01 / np.maximum(dmax, 1e-300)) ** (1.0 / 8.0))
+    return np.minimum(np.minimum(100 * h0, h1), 1.0)
+
+
+def _error_norm(K, dtau, y_old, y_new, n_err, rtol, atol):
+    """DOP853 error estimate per segment (Hairer's 5(3) blend), (M,)."""
+    Ky = K[:, :, :n_err]
+    scale = atol + np.maximum(np.abs(y_old), np.abs(y_new)) * rtol
+    e5 = np.tensordot(_E5, Ky, axes=1) / scale
+    e3 = np.tensordot(_E3, Ky, axes=1) / scale
+    e5n = np.sum(e5 * e5, axis=1)
+    e3n = np.sum(e3 * e3, axis=1)
+    denom = e5n + 0.01 * e3n
+    with np.errstate(invalid="ignore", divide="ignore"):
+        err = np.where(denom > 0, dtau * e5n / np.sqrt(n_err * denom), 0.0)
+    return err
+
+
+def _dense_coefficients(rhs, K, tau, dtau, z_old, z_new, n_err):
+    """Extra stages and the 7 interpolation coefficients of every segment's step, (7, M, n)."""
+    M = z_old.shape[0]
+    Kx = np.empty((_dop.N_STAGES_EXTENDED, M, K.shape[2]))
+    Kx[: _NS + 1] = K
+    for s, (a, c) in enumerate(zip(_A_EXTRA, _C_EXTRA), start=_NS + 1):
+        dz = np.tensordot(a[:s], Kx[:s], axes=1) * dtau[:, None]
+        Kx[s] = rhs(tau + c * dtau, z_old + dz)
+    Ky = Kx[:, :, :n_err]
+    dy = z_new[:, :n_err] - z_old[:, :n_err]
+    F = np.empty((7, M, n_err))
+    F[0] = dy
+    F[1] = dtau[:, None] * Ky[0] - dy
+    F[2] = 2 * dy - dtau[:, None] * (Ky[_NS] + Ky[0])
+    F[3:] = dtau[None, :, None] * np.tensordot(_D, Ky, axes=1)
+    return F
+
+
+def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps=10000,
+                       dense=False, record=False):
+    """Integrate ``dZ/dtau = rhs(tau, Z)`` from ``tau = 0`` to 1 for all segments together.
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(tau, Z) -> (M, N)`` with ``tau`` of shape (M,) and ``Z`` of shape (M, N).
+    z0 : (M, N) ndarray
+        Initial augmented states (state first, then sensitivity columns).
+    n_err : int
+        Number of leading components under error control (the state).
+    rtol, atol : float
+        Tolerances of the local error estimate.
+    first_step : (M,) ndarray, optional
+        Starting normalized steps (warm start); Hairer's heuristic otherwise.
+    max_steps : int
+        Maximum number of lockstep steps (accepted or rejected).
+    dense : bool
+        Build :class:`DenseSegments` of the state (3 extra stages a step).
+    record : bool
+        Keep the accepted step end points (for telemetry trajectories).
+
+    Returns
+    -------
+    LockstepResult
+    """
+    M, N = z0.shape
+    z = np.array(z0, dtype=float)
+    K = np.empty((_NS + 1, M, N))
+    K2 = K.reshape(_NS + 1, M * N)  # flat view: stage combinations are one gemv each
+    K[0] = rhs(np.zeros(M), z)
+    n_stages = 1
+    if not np.all(np.isfinite(K[0])):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(K[0]), axis=1))[0])
+        return LockstepResult(z, NONFINITE, bad, n_stages=n_stages)
+    if first_step is None:
+        dtau = initial_steps(rhs, z, K[0], n_err, rtol, atol)
+        n_stages += 1
+    else:
+        dtau = np.minimum(np.asarray(first_step, float).copy(), 1.0)
+    tau = np.zeros(M)
+    done = np.zeros(M, bool)
+    first = np.full(M, np.nan)
+    n_acc = np.zeros(M, int)
+    dense_parts = []
+    steps = []
+    res = LockstepResult(z)
+    for _ in range(max_steps):
+        remaining = 1.0 - tau
+        last = dtau >= remaining
+        h = np.where(done, 0.0, np.where(last, remaining, dtau))
+        hc = h[:, None]
+        for s in range(1, _NS):
+            K[s] = rhs(tau + _C[s] * h, z + np.dot(_A[s, :s], K2[:s]).reshape(M, N) * hc)
+        z_new = z + np.dot(_B, K2[:_NS]).reshape(M, N) * hc
+        K[_NS] = rhs(tau + h, z_new)
+        n_stages += _NS
+        finite = np.all(np.isfinite(z_new), axis=1) & np.all(np.isfinite(K[_NS]), axis=1)
+        err = _error_norm(K, h, z[:, :n_err], z_new[:, :n_err], n_err, rtol, atol)
+        err = np.where(finite, err, np.inf)
+        accept = (err <= 1.0) & ~done
+        with np.errstate(divide="ignore"):
+            factor = np.where(err == 0, _MAX_FACTOR,
+                              np.clip(_SAFETY * err ** _ORDER_EXP, _MIN_FACTOR, _MAX_FACTOR))
+        factor = np.where(accept, factor, np.minimum(factor, 1.0))
+        factor = np.where(finite, factor, 0.25)
+        if dense and np.any(accept):
+            F = _dense_coefficients(rhs, K, tau, h, z, z_new, n_err)
+            n_stages += 3
+            idx = np.flatnonzero(accept)
+            dense_parts.append((idx, tau[idx].copy(), h[idx].copy(), z[idx, :n_err].copy(), F[:, idx]))
+        # warm start: what the controller proposes after a segment's first accepted step
+        first = np.where(accept & np.isnan(first), np.minimum(h * factor, 1.0), first)
+        n_acc += accept
+        tau = np.where(accept, np.where(last, 1.0, tau + h), tau)
+        z = np.where(accept[:, None], z_new, z)
+        K[0] = np.where(accept[:, None], K[_NS], K[0])
+        if record and np.any(accept):
+            steps.append((np.where(accept, tau, np.nan), z[:, :n_err].copy()))
+        done |= accept & last
+        if np.all(done):
+            break
+        dtau = np.where(done, dtau, np.maximum(h, 0.0) * factor)
+        small = ~done & (dtau < 1e-13)
+        if np.any(small):
+            seg = int(np.flatnonzero(small)[0])
+            code = NONFINITE if not finite[seg] else UNDERFLOW
+            res.failure, res.failed_segment = code, seg
+            break
+    else:
+        res.failure, res.failed_segment = MAX_STEPS, int(np.flatnonzero(~done)[0])
+    res.z = z
+    res.first_step = np.where(np.isnan(first), dtau, first)
+    res.n_steps = n_acc
+    res.n_stages = n_stages
+    res.steps = steps
+    if dense and res.failure == OK:
+        res.dense = DenseSegments(
+            np.concatenate([p[0] for p in dense_parts]),
+            np.concatenate([p[1] for p in dense_parts]),
+            np.concatenate([p[2] for p in dense_parts]),
+            np.concatenate([p[3] for p in dense_parts]),
+            np.concatenate([p[4] for p in dense_parts], axis=1),
+        )
+    return res

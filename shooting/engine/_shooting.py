@@ -1,0 +1,340 @@
+"""The multiple-shooting system: unknowns, residual, Jacobian, node refinement.
+
+Unknowns ``z = [y_0, ..., y_{m-1}, p]`` (node states, node-major, then the k
+parameters), length ``N = n m + k``.  Residual ``F(z) = [c_0, ..., c_{m-2}, g]``
+with the continuity defects ``c_i = phi_i(y_i, p) - y_{i+1}`` and the ``n + k``
+boundary residuals ``g = bc(y_0, y_{m-1}, p[, ys])``.
+
+Jacobian (block bidiagonal plus the boundary rows)::
+
+    [ Phi_0  -I                 ... G_0 ]
+    [        Phi_1  -I          ... G_1 ]
+    [                 ...           ... ]
+    [ B_a    (B_s)     ...  B_b     B_p ]
+
+``Phi_i`` is the state-transition matrix of segment i and ``G_i`` its parameter
+sensitivity, both from the variational equations
+``dPhi/dx = f_y Phi``, ``dG/dx = f_y G + f_p`` integrated with the state.
+
+Multi-arc geometry: the interval ``[a, b]`` is split at switching points
+``a = s_0 < s_1 < ... < s_r = b`` (``s_1..s_{r-1}`` are entries of p); every node
+sits at a fixed fraction of its arc, ``x_j = s_q + theta_j (s_{q+1} - s_q)``,
+so moving a switching point moves the nodes of both adjacent arcs.  Then
+``d phi_i / d s = f(x_{i+1}^-) dx_{i+1}/ds - Phi_i f(x_i^+) dx_i/ds``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _rk
+
+__all__ = ["Geometry", "Shooting", "Evaluation"]
+
+
+class Geometry:
+    """Node positions as functions of the switching parameters.
+
+    Parameters
+    ----------
+    a, b : float
+        Interval ends (fixed).
+    switches : sequence of int
+        Indices into p of the interior switching points (empty: single arc).
+    node_arc : (m,) int ndarray
+        Arc of each node; a switching node belongs to the later arc.
+    node_frac : (m,) ndarray
+        Fraction ``theta`` of each node in its arc (1 only for the last node).
+    x_fixed : (m,) ndarray, optional
+        Exact node positions for single-arc problems.
+    """
+
+    def __init__(self, a, b, switches, node_arc, node_frac, x_fixed=None):
+        self.a, self.b = float(a), float(b)
+        self.switches = list(switches)
+        self.node_arc = np.asarray(node_arc, int)
+        self.node_frac = np.asarray(node_frac, float)
+        self.x_fixed = None if x_fixed is None else np.asarray(x_fixed, float)
+
+    @classmethod
+    def single(cls, x):
+        x = np.asarray(x, float)
+        frac = (x - x[0]) / (x[-1] - x[0])
+        return cls(x[0], x[-1], [], np.zeros(x.size, int), frac, x_fixed=x)
+
+    @classmethod
+    def multiarc(cls, x, s_interior, switches):
+        """Geometry from nodes ``x`` that already contain the switching points."""
+        x = np.asarray(x, float)
+        s = np.concatenate([[x[0]], s_interior, [x[-1]]])
+        arc = np.clip(np.searchsorted(s, x, side="right") - 1, 0, len(s) - 2)
+        frac = (x - s[arc]) / (s[arc + 1] - s[arc])
+        frac[-1] = 1.0
+        return cls(x[0], x[-1], switches, arc, frac)
+
+    @property
+    def m(self):
+        return self.node_arc.size
+
+    @property
+    def n_switch(self):
+        return len(self.switches)
+
+    def s(self, p):
+        return np.concatenate([[self.a], np.asarray(p, float)[self.switches], [self.b]])
+
+    def x(self, p):
+        if self.x_fixed is not None:
+            return self.x_fixed
+        s = self.s(p)
+        q = self.node_arc
+        x = s[q] + self.node_frac * (s[np.minimum(q + 1, len(s) - 1)] - s[q])
+        x[-1] = self.b
+        return x
+
+    def dx_dp(self, k):
+        """(m, k) derivative of the node positions with respect to p."""
+        D = np.zeros((self.m, k))
+        q, th = self.node_arc, self.node_frac
+        for j, idx in enumerate(self.switches):
+            sj = j + 1  # index of this switching point in s
+            D[:, idx] = np.where(q == sj, 1.0 - th, 0.0) + np.where(q + 1 == sj, th, 0.0)
+        return D
+
+    @property
+    def seg_arc(self):
+        return self.node_arc[:-1]
+
+    @property
+    def switch_nodes(self):
+        """Node index of each switching point, (n_switch,)."""
+        return np.array([int(np.flatnonzero((self.node_arc == j + 1) & (self.node_frac == 0.0))[0])
+                         for j in range(self.n_switch)], int)
+
+    def split(self, segs):
+        """Geometry with a node inserted in the middle of each segment in ``segs``."""
+        segs = np.sort(np.asarray(segs, int))
+        q = self.node_arc[segs]
+        f0 = self.node_frac[segs]
+        f1 = np.where(self.node_arc[segs + 1] == q, self.node_frac[segs + 1], 1.0)
+        arc = np.insert(self.node_arc, segs + 1, q)
+        frac = np.insert(self.node_frac, segs + 1, 0.5 * (f0 + f1))
+        xf = None
+        if self.x_fixed is not None:
+            xf = np.insert(self.x_fixed, segs + 1, 0.5 * (self.x_fixed[segs] + self.x_fixed[segs + 1]))
+        return Geometry(self.a, self.b, self.switches, arc, frac, x_fixed=xf)
+
+
+@dataclass
+class Evaluation:
+    """One residual evaluation of the shooting system."""
+
+    z: np.ndarray
+    F: np.ndarray | None = None
+    J: np.ndarray | None = None
+    cont: np.ndarray | None = None  # (m-1, n) continuity defects
+    bcres: np.ndarray | None = None
+    failure: str | None = None  # None, "nonfinite", "underflow", "max_steps", "exception"
+    failed_segment: int | None = None
+    exception: BaseException | None = None
+    phi: np.ndarray | None = None  # (m-1, n) segment end states
+    growth: np.ndarray | None = None  # (m-1,) ||Phi_i||_inf
+    n_steps: np.ndarray | None = None
+    steps: list | None = None
+
+    @property
+    def ok(self):
+        return self.failure is None
+
+
+_FAILURE_NAMES = {_rk.NONFINITE: "nonfinite", _rk.UNDERFLOW: "underflow", _rk.MAX_STEPS: "max_steps"}
+
+
+class Shooting:
+    """The shooting system of one problem on one node geometry.
+
+    Parameters
+    ----------
+    model : UserModel
+    bc : BoundaryConditions
+    geom : Geometry
+    n, k : int
+    rtol, atol : float
+        Integrator tolerances.
+    max_steps : int
+        Lockstep step limit per integration.
+    record : bool
+        Keep the integrator's step end points (telemetry trajectories).
+    """
+
+    def __init__(self, model, bc, geom, n, k, rtol, atol, max_steps=10000, record=False):
+        self.model, self.bc, self.geom = model, bc, geom
+        self.n, self.k = n, k
+        self.rtol, self.atol, self.max_steps, self.record = rtol, atol, max_steps, record
+        self.warm = None  # per-segment warm-start steps
+        self.dense = None  # DenseSegments of the last evaluation with dense=True
+        self.nfev = 0
+        self.njev = 0
+
+    # -- layout -------------------------------------------------------------
+    @property
+    def m(self):
+        return self.geom.m
+
+    def pack(self, y, p):
+        return np.concatenate([np.asarray(y, float).T.reshape(-1), np.asarray(p, float).reshape(-1)])
+
+    def unpack(self, z):
+        n, m = self.n, self.m
+        return z[: n * m].reshape(m, n).T, z[n * m:]
+
+    def with_geometry(self, geom):
+        new = Shooting(self.model, self.bc, geom, self.n, self.k, self.rtol, self.atol,
+                       self.max_steps, self.record)
+        new.nfev, new.njev = self.nfev, self.njev
+        return new
+
+    # -- integration --------------------------------------------------------
+    def _rhs(self, a, h, p, arc, sens):
+        n = self.n
+        model = self.model
+        hc = h[:, None]
+        if not sens:
+            def rhs(tau, Z):
+                return model.f(a + tau * h, Z[:, :n].T, p, arc).T * hc
+            return rhs
+        c = n + self.k
+        M = a.shape[0]
+
+        def rhs(tau, Z):
+            f, J, Jp = model.f_jac(a + tau * h, Z[:, :n].T, p, arc)
+            S = Z[:, n:].reshape(M, n, c)
+            dS = J @ S
+            dS[:, :, n:] += Jp
+            out = np.empty_like(Z)
+            out[:, :n] = f.T * hc
+            out[:, n:] = dS.reshape(M, n * c) * hc
+            return out
+        return rhs
+
+    def flow(self, y0, x0, x1, p, arc, sens=False, dense=False, warm=None):
+        """Integrate segments from ``x0`` to ``x1`` (arrays (M,)) from states ``y0`` (M, n)."""
+        n, k = self.n, self.k
+        M = y0.shape[0]
+        h = x1 - x0
+        if sens:
+            S0 = np.zeros((M, n, n + k))
+            S0[:, np.arange(n), np.arange(n)] = 1.0
+            Z0 = np.concatenate([y0, S0.reshape(M, -1)], axis=1)
+        else:
+            Z0 = np.array(y0, float)
+        rhs = self._rhs(x0, h, p, arc, sens)
+        return _rk.integrate_lockstep(rhs, Z0, n, rtol=self.rtol, atol=self.atol, first_step=warm,
+                                      max_steps=self.max_steps, dense=dense, record=self.record)
+
+    def evaluate(self, z, jac=False, dense=False):
+        """Residual (and Jacobian) at ``z``; never raises for failures of ``fun``/``bc``."""
+        ev = Evaluation(z=z)
+        try:
+            self._evaluate(ev, jac, dense)
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as exc:  # noqa: BLE001 - a failing user function is a solver outcome
+            ev.failure, ev.exception = "exception", exc
+        return ev
+
+    def _evaluate(self, ev, jac, dense):
+        n, k, m = self.n, self.k, self.m
+        Y, p = self.unpack(ev.z)
+        x = self.geom.x(p)
+        arc = self.geom.seg_arc
+        self.nfev += 1
+        self.njev += bool(jac)
+        with np.errstate(all="ignore"):
+            res = self.flow(Y[:, :-1].T, x[:-1], x[1:], p, arc, sens=jac, dense=dense, warm=self.warm)
+        if res.failure != _rk.OK:
+            ev.failure = _FAILURE_NAMES[res.failure]
+            ev.failed_segment = res.failed_segment
+            return
+        self.warm = res.first_step
+        ev.n_steps, ev.steps = res.n_steps, res.steps
+        self.dense = res.dense
+        phi = res.z[:, :n]
+        ev.phi = phi
+        ev.cont = phi - Y[:, 1:].T
+        ys = Y[:, self.geom.switch_nodes] if self.geom.n_switch else np.zeros((n, 0))
+        ev.bcres = self.bc(Y[:, 0], Y[:, -1], p, ys)
+        ev.F = np.concatenate([ev.cont.reshape(-1), ev.bcres])
+        if not np.all(np.isfinite(ev.F)):
+            ev.failure = "nonfinite"
+            bad = np.flatnonzero(~np.all(np.isfinite(ev.cont), axis=1))
+            ev.failed_segment = int(bad[0]) if bad.size else None
+            return
+        if jac:
+            M = m - 1
+            S = res.z[:, n:].reshape(M, n, n + k)
+            Phi, G = S[:, :, :n], S[:, :, n:].copy()
+            ev.growth = np.abs(Phi).sum(axis=2).max(axis=1)
+            if self.geom.n_switch:
+                G += self._switch_sensitivity(Y, p, x, phi, Phi)
+            ev.J = self._assemble(Phi, G, Y, p, ys, ev.bcres)
+            if not np.all(np.isfinite(ev.J)):
+                ev.failure = "nonfinite"
+
+    def _switch_sensitivity(self, Y, p, x, phi, Phi):
+        """``f(x_{i+1}^-) dx_{i+1}/dp - Phi_i f(x_i^+) dx_i/dp`` for every segment, (M, n, k)."""
+        arc = self.geom.seg_arc
+        f0 = self.model.f(x[:-1], Y[:, :-1], p, arc).T  # (M, n)
+        f1 = self.model.f(x[1:], phi.T, p, arc).T
+        D = self.geom.dx_dp(self.k)
+        return f1[:, :, None] * D[1:, None, :] - np.einsum("mij,mj->mi", Phi, f0)[:, :, None] * D[:-1, None, :]
+
+    def _assemble(self, Phi, G, Y, p, ys, r0):
+        n, k, m = self.n, self.k, self.m
+        N = n * m + k
+        M = m - 1
+        J = np.zeros((N, N))
+        blocks = J[: n * M, : n * m].reshape(M, n, m, n)
+        i = np.arange(M)
+        blocks[i, :, i, :] = Phi
+        blocks[i, :, i + 1, :] = -np.eye(n)
+        J[: n * M, n * m:] = G.reshape(n * M, k)
+        dya, dyb, dys, dp = self.bc.jac(Y[:, 0], Y[:, -1], p, ys, r0)
+        rows = slice(n * M, N)
+        J[rows, :n] += dya
+        J[rows, n * (m - 1): n * m] += dyb
+        for j, node in enumerate(self.geom.switch_nodes):
+            J[rows, n * node: n * (node + 1)] += dys[:, :, j]
+        J[rows, n * m:] += dp
+        return J
+
+    # -- refinement ---------------------------------------------------------
+    def midpoints(self, z, segs):
+        """States at the middle of segments ``segs`` (flow from the node; linear on failure)."""
+        Y, p = self.unpack(z)
+        x = self.geom.x(p)
+        segs = np.asarray(segs, int)
+        ymid = 0.5 * (Y[:, segs] + Y[:, segs + 1]).T
+        try:
+            with np.errstate(all="ignore"):
+                res = self.flow(Y[:, segs].T, x[segs], 0.5 * (x[segs] + x[segs + 1]), p,
+                                self.geom.seg_arc[segs])
+            if res.failure == _rk.OK and np.all(np.isfinite(res.z)):
+                ymid = res.z
+        except Exception:  # noqa: BLE001 - keep the linear interpolation
+            pass
+        return ymid
+
+    def split(self, z, segs):
+        """(new Shooting, new z) with a node in the middle of each segment of ``segs``."""
+        segs = np.unique(np.asarray(segs, int))
+        Y, p = self.unpack(z)
+        ymid = self.midpoints(z, segs)
+        Ynew = np.insert(Y, segs + 1, ymid.T, axis=1)
+        new = self.with_geometry(self.geom.split(segs))
+        if self.warm is not None:
+            w = self.warm.copy()
+            w[segs] = np.minimum(2 * w[segs], 1.0)
+            new.warm = np.insert(w, segs + 1, w[segs])
+        return new, new.pack(Ynew, p)
