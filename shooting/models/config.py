@@ -31,7 +31,7 @@ _CHOICES = {
     "speed_of_sound": ("local", "constant"),
     "mach_equation": ("consistent", "printed"),
     "thrust_prefactor": ("exponent", "factor"),
-    "atmosphere": ("us1976",),  # "smooth" (C^2 fit for the exact TPBVP) comes with that solver
+    "atmosphere": ("us1976", "smooth"),  # "smooth": C-infinity fit for the exact TPBVP (smooth_atmosphere)
 }
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import atmosphere as _atm
+from . import smooth_atmosphere as _smooth
 from .config import DEFAULT, ModelConfig
 from .vehicle import aero_forces, cl_alpha_per_deg, dynamic_pressure, fuel_flow_per_range
 from .vehicle import gravity, lift_coefficient, thrust, thrust_coefficient_max
@@ -37,7 +38,10 @@ def air(h_m, cfg: ModelConfig = DEFAULT, check: bool = True):
     rho_kg_m3, a_m_s, da_dh_1_s : ndarray
         With ``cfg.speed_of_sound == "constant"`` a is ``cfg.a_const_m_s`` and da/dh = 0.
     """
-    T, p, rho, a, dT_dh = _atm.atmosphere(h_m, cfg.geopotential, check=check)
+    if cfg.atmosphere == "smooth":
+        T, p, rho, a, dT_dh = _smooth.atmosphere(h_m, cfg.geopotential, check=check)
+    else:
+        T, p, rho, a, dT_dh = _atm.atmosphere(h_m, cfg.geopotential, check=check)
     if cfg.speed_of_sound == "constant":
         return rho, cfg.a_const_m_s + 0.0 * rho, 0.0 * rho
     return rho, a, 0.5 * a / T * dT_dh
