@@ -13,6 +13,7 @@ Run ``python -m logging_tools.demo --mcap x.mcap --rrd x.rrd`` to write both fil
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
@@ -207,23 +208,33 @@ def main(argv=None) -> int:
     add_log_arguments(p)
     p.add_argument("--n", type=int, default=6)
     p.add_argument("--m", type=int, default=20)
+    p.add_argument("--tol", type=float, default=1e-10, help="0 never converges (status 1)")
     p.add_argument("--max-iter", type=int, default=30)
     p.add_argument("--delay", type=float, default=0.0, help="seconds to sleep after each iterate")
     p.add_argument("--solves", type=int, default=1, help="number of solves logged to the same files")
-    p.add_argument("--ready-file", help="touch this file after the first iterate (for tests)")
+    p.add_argument("--ready-file", help="write the iteration number to this file after each iterate "
+                                        "from --ready-after on, once the file sinks have it (for tests)")
+    p.add_argument("--ready-after", type=int, default=1)
     args = p.parse_args(argv)
 
-    class _Ready:
+    class _Ready:  # after the file sinks in the tee: the iterate is already flushed
         def start(self, info): pass
         def log(self, level, text): pass
         def finish(self, final): pass
         def iterate(self, record):
-            if args.ready_file and record["iteration"] >= 1:
-                open(args.ready_file, "a").close()
+            if args.ready_file and record["iteration"] >= args.ready_after:
+                with open(args.ready_file + ".tmp", "w") as f:
+                    f.write(str(record["iteration"]))
+                os.replace(args.ready_file + ".tmp", args.ready_file)
 
-    with open_sinks(mcap=args.mcap, rrd=args.rrd, name="demo", extra_sinks=[_Ready()]) as sink:
-        for _ in range(args.solves):
-            res = solve_demo(sink, n=args.n, m=args.m, max_iter=args.max_iter, delay_s=args.delay)
+    try:
+        with open_sinks(mcap=args.mcap, rrd=args.rrd, name="demo", extra_sinks=[_Ready()]) as sink:
+            for _ in range(args.solves):
+                res = solve_demo(sink, n=args.n, m=args.m, tol=args.tol, max_iter=args.max_iter,
+                                 delay_s=args.delay)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
     print(f"status {res['status']}: {res['message']} ({res['niter']} evaluations)")
     return 0
 

@@ -26,7 +26,8 @@ import numpy as np
 from . import encoding
 from .schemas import TOPICS
 
-__all__ = ["load", "load_mcap", "load_rrd", "Recording", "Run", "iterations_table", "named_states"]
+__all__ = ["load", "load_mcap", "load_rrd", "Recording", "Run", "iterations_table", "named_states",
+           "run_to_json", "recording_to_json"]
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 RRD_MAGIC = b"RRF2"  # rerun's file header (RRF2 since 0.2x)
@@ -42,10 +43,11 @@ def named_states(states: dict | None, names: list[str]) -> dict | None:
     """``{"x", "y", ...}`` plus one ``(K,)`` entry per state name (views into ``y``)."""
     if states is None:
         return None
-    out = dict(states)
     y = np.atleast_2d(np.asarray(states.get("y", np.empty((0, 0)))))
+    out = {k: states[k] for k in ("x", "y") if k in states}
     for i in range(y.shape[0]):
-        out.setdefault(names[i] if i < len(names) else f"y{i}", y[i])
+        out[names[i] if i < len(names) else f"y{i}"] = y[i]
+    out.update({k: v for k, v in states.items() if k not in out})
     return out
 
 
@@ -209,9 +211,9 @@ def load_mcap(path) -> Recording:
     last complete record; ``warning`` tells how many bytes were lost and
     whether the final record and summary are missing.
     """
-    from mcap.exceptions import McapError
+    from mcap.exceptions import EndOfFile
     from mcap.records import Channel, Footer, Message, Metadata, Schema
-    from mcap.stream_reader import CRCValidationError, StreamReader
+    from mcap.stream_reader import StreamReader
 
     p = Path(os.fspath(path))
     try:
@@ -238,8 +240,10 @@ def load_mcap(path) -> Recording:
                 _add_message(runs, channels.get(rec.channel_id), rec.data)
             elif isinstance(rec, Footer):
                 footer = True
-    except (McapError, CRCValidationError, struct.error, ValueError, EOFError) as exc:
-        if good == len(data) and cut_opcode is None:  # whole records, yet unreadable: corrupt
+    except EndOfFile:  # the end of the complete records of a truncated file
+        pass
+    except Exception as exc:  # noqa: BLE001 - CRC, zstd, struct, JSON errors: all mean corrupt
+        if not footer:  # (after the footer only the closing magic can be missing)
             raise _input_error(p, f"corrupt MCAP file: {exc}", "a .mcap file written by logging_tools") from None
     if not channels and not runs:
         raise _input_error(p, "no telemetry channels (truncated before the first chunk, or not a "
@@ -257,16 +261,19 @@ def load_mcap(path) -> Recording:
 
 def _truncation_message(p, data, good, cut_opcode, n_chunks, rec: Recording) -> str:
     lost = len(data) - good
-    what = {0x06: "an incomplete chunk (the iterate in flight)", None: "nothing of the data section"}
+    if lost == 0:
+        cut = "no partial record (the writer stopped between flushes)"
+    elif cut_opcode == 0x06:
+        cut = f"{lost} byte(s) of an incomplete chunk (the iterate in flight)"
+    else:
+        name = "a partial record" if cut_opcode in (None, -1) else f"a partial record (opcode {cut_opcode:#04x})"
+        cut = f"{lost} byte(s) of {name}"
     iters = [r.records[-1]["iteration"] for r in rec.runs if r.records]
     last = f"last recorded iteration {iters[-1]}" if iters else "no iterate recorded"
     unfinished = [r.index for r in rec.runs if r.final is None]
-    fin = (f"run(s) {unfinished} have no final record" if unfinished
-           else "every run has its final record")
+    fin = f"run(s) {unfinished} have no final record" if unfinished else "every run has its final record"
     return (f"{p}: truncated MCAP file (writer killed?): read {n_chunks} complete chunk(s), {last}; "
-            f"lost {lost} byte(s) after offset {good}: "
-            f"{what.get(cut_opcode, f'a partial record (opcode {cut_opcode:#04x})')}, "
-            f"and the summary/footer; {fin}")
+            f"lost after offset {good}: {cut}, and the summary/footer; {fin}")
 
 
 def _add_metadata(metadata: dict, name: str, d: dict) -> None:
@@ -368,3 +375,63 @@ def load_rrd(path) -> Recording:
     first = runs[min(runs)].config
     metadata["package"] = {k: first.get(k) for k in ("package", "version", "git_revision", "git_dirty")}
     return _recording(p, "rrd", runs, metadata)
+
+
+# ---------------------------------------------------------------------------------------- JSON
+def _plain(v):
+    """A JSON-safe copy: arrays to lists, non-finite floats to None."""
+    if isinstance(v, np.ndarray):
+        return _plain(v.tolist())
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, (float, np.floating)):
+        return float(v) if np.isfinite(v) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+def _named_only(states: dict | None):
+    """Named arrays of a states dict, without the stacked ``y``."""
+    if states is None:
+        return None
+    return {k: v for k, v in states.items() if k != "y"}
+
+
+def run_to_json(run: Run) -> dict:
+    """``{"index", "label", "config", "iterations", "final", "logs"}``, JSON-safe.
+
+    ``iterations`` is a list of records (iteration, residual_norm, residual_norms,
+    step_norm, wall_time_s, ...); ``final`` has status, success, message, niter
+    and ``trajectory``/``nodes`` as named arrays (``x`` and one list per name).
+    """
+    final = None
+    if run.final is not None:
+        final = {k: (_named_only(v) if k in ("trajectory", "nodes") and isinstance(v, dict) else v)
+                 for k, v in run.final.items()}
+    return _plain({"index": run.index, "label": run.label, "config": run.config,
+                   "iterations": run.records, "final": final,
+                   "logs": [{"level": lv, "text": t} for lv, t in run.logs]})
+
+
+def recording_to_json(rec: Recording) -> dict:
+    """The ``shooting replay --json`` object.
+
+    Top level: ``file``, ``format``, ``complete``, ``warning``, ``n_runs``, and for
+    the last run ``iterations``, ``final`` (None if the file ends before it) and
+    ``metadata`` (the run's config: solver, problem, options, model, names,
+    version, git revision; plus the file's ``package`` record); ``runs`` lists
+    every run in the same form.
+    """
+    runs = [run_to_json(r) for r in rec.runs]
+    last = runs[-1] if runs else {"iterations": [], "final": None, "config": {}}
+    return _plain({
+        "file": str(rec.path), "format": rec.format, "complete": rec.complete, "warning": rec.warning,
+        "n_runs": len(runs), "iterations": last["iterations"], "final": last["final"],
+        "metadata": {**last["config"], "package": rec.metadata.get("package", {})},
+        "runs": runs,
+    })

@@ -1,0 +1,97 @@
+"""rerun sink: read back through rerun.chunk.RrdReader, `rerun rrd verify`, replay equals MCAP."""
+from __future__ import annotations
+
+import numpy as np
+import rerun as rr
+from rerun.chunk import RrdReader
+
+from logging_tools import RerunSink, load, load_mcap, load_rrd
+from logging_tools.demo import solve_demo
+from logging_tools.rerun_sink import x_timeline
+
+from conftest import NAMES
+
+
+def _chunks(path):
+    by_entity = {}
+    for ch in RrdReader(path).stream().to_chunks():
+        by_entity.setdefault(ch.entity_path, []).append(ch)
+    return by_entity
+
+
+def _column(chunks, name):
+    out = []
+    for ch in chunks:
+        rb = ch.to_record_batch()
+        out += rb.column(rb.schema.names.index(name)).to_pylist()
+    return out
+
+
+def test_round_trip_through_rrd_reader(logged):
+    res, _, rrd = logged
+    chunks = _chunks(rrd)
+    reader = RrdReader(rrd)
+    assert len(reader.recordings()) == 1 and reader.recordings()[0].application_id == "test"
+    assert reader.blueprints(), "a default blueprint is stored"
+    # final trajectory: Scalars against the integer range timeline, one entity per state name
+    x = res["trajectory"]["x"]
+    for i, name in enumerate(NAMES):
+        ent = f"/trajectory/{rr.escape_entity_path_part(name)}/final"
+        assert ent in chunks, sorted(chunks)
+        vals = np.array([v[0] for v in _column(chunks[ent], "Scalars:scalars")])
+        rng = np.array(_column(chunks[ent], "range"))
+        order = np.argsort(rng, kind="stable")
+        assert np.array_equal(vals[order], res["trajectory"]["y"][i])
+        assert np.array_equal(rng[order], np.rint(x).astype(np.int64))
+        assert all(ch.timeline_names == ["range"] for ch in chunks[ent])
+    assert "/trajectory/energy/final" in chunks  # a further named array of the trajectory
+    # residual norms against the iteration timeline
+    rec = load_mcap(logged[1])
+    conv = chunks["/convergence/log10_residual_norm"]
+    its = _column(conv, "iteration")
+    vals = [v[0] for v in _column(conv, "Scalars:scalars")]
+    assert sorted(its) == [r["iteration"] for r in rec.records]
+    assert np.allclose(np.array(vals)[np.argsort(its)], np.log10(rec.iterations["residual_norm"]))
+    assert "/convergence/log10_continuity" in chunks and "/convergence/log10_step_norm" in chunks
+    # iterate trajectories and the text log
+    assert any(e.startswith(f"/trajectory/{NAMES[0]}/iter_") for e in chunks)
+    texts = [t[0] for t in _column(chunks["/log"], "TextLog:text")]
+    assert res["message"] in texts
+    assert "/metadata" in chunks and "/solver/config" in chunks
+
+
+def test_rerun_rrd_verify_passes(logged, rerun_cli):
+    _, _, rrd = logged
+    out = rerun_cli("rrd", "verify", rrd)
+    assert out.returncode == 0, out.stderr
+    assert "without error" in out.stdout + out.stderr
+
+
+def test_replay_of_both_files_agrees(logged):
+    res, mcap, rrd = logged
+    a, b = load(mcap), load(rrd)
+    assert (a.format, b.format) == ("mcap", "rrd")
+    assert len(a.records) == len(b.records) == len(load_rrd(rrd).iterations["iteration"])
+    for key in ("iteration", "residual_norm", "step_norm", "wall_time_s"):
+        assert np.array_equal(a.iterations[key], b.iterations[key], equal_nan=True), key
+    for key in ("status", "success", "message", "niter"):
+        assert a.final[key] == b.final[key]
+    for k, v in a.final["trajectory"].items():
+        assert v.tobytes() == b.final["trajectory"][k].tobytes(), k
+    assert b.final["trajectory"]["y"].tobytes() == res["trajectory"]["y"].tobytes()
+    assert a.config["state_names"] == b.config["state_names"] == NAMES
+    assert a.metadata["package"]["version"] == b.metadata["package"]["version"]
+
+
+def test_direct_sink_and_timelines(tmp_path, rerun_cli):
+    path = tmp_path / "direct.rrd"
+    sink = RerunSink(path, iterate_trajectories=False, flush_every=3)
+    res = solve_demo(sink, max_iter=2)  # not converged: status 1
+    assert sink.closed and res["status"] == 1
+    assert rerun_cli("rrd", "verify", path).returncode == 0
+    chunks = _chunks(path)
+    assert not any("/iter_" in e for e in chunks)
+    got = load_rrd(path)
+    assert got.final["status"] == 1 and got.final["success"] is False
+    assert x_timeline("range_m") == ("range", "metres")
+    assert x_timeline("t_s") == ("t", "seconds") and x_timeline("tau_rad") == ("tau_rad", "index")
