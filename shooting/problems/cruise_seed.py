@@ -1,0 +1,266 @@
+"""Seeds of the exact TPBVP: a parameterized trajectory and its least-squares costates.
+
+A seed is a parameterized altitude profile (Eq. 41 or the damped Eq. 42) flown through the
+inverse dynamics (:func:`shooting.models.dynamics.inverse_dynamics`), with the bang-on-bang-off
+throttle on [r_u, r_d]: V (and m) integrated along the profile by DOP853 (rtol 1e-11, the
+integration split at r_u and r_d), then sampled on a grid.  The costate estimate solves the
+adjoint equations, which are linear in (lam~, nu), along that trajectory, and fits lam~(0)
+and nu by weighted least squares to dH~/dalpha = 0 along the track (weight 1/H_aa: misfit in
+degrees of alpha), to the costate boundary conditions and to the switching conditions.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ..models.config import ModelConfig
+from ..models.dynamics import inverse_dynamics, rates_on_profile
+from .cruise_tpbvp import CS_STEP, CruiseOCP
+
+__all__ = ["SeedTrajectory", "harmonic_profile", "fly_profile", "costate_seed", "specific_energy"]
+
+
+def harmonic_profile(r, h_a, h_b, h_c, r_f, eta=0.0):
+    """Eq. (41) (eta = 0) or Eq. (42): h, dh/dr, d2h/dr2 (closed form)."""
+    w = 2.0 * np.pi / r_f
+    k = eta / r_f
+    c1, s1, c2, s2 = np.cos(w * r), np.sin(w * r), np.cos(2 * w * r), np.sin(2 * w * r)
+    C = h_a * c1 + h_b * c2
+    C1 = -w * (h_a * s1 + 2.0 * h_b * s2)
+    C2 = -w * w * (h_a * c1 + 4.0 * h_b * c2)
+    E = np.exp(-k * r)
+    return E * C + h_c, E * (C1 - k * C), E * (C2 - 2.0 * k * C1 + k * k * C)
+
+
+def specific_energy(h, V, cfg: ModelConfig):
+    """e = V^2/2 + g0 R0 h/(R0+h) (J/kg), MODEL.md items 4 and K.E./P.E."""
+    return 0.5 * V * V + cfg.g0_m_s2 * cfg.R0_m * h / (cfg.R0_m + h)
+
+
+@dataclass
+class SeedTrajectory:
+    """A parameterized trajectory sampled on a grid (SI; alpha in degrees).
+
+    ``r`` (K,) is the range grid (it contains r_u and r_d twice: once as the end of an arc,
+    once as the start of the next); ``arc`` (K,) the arc index of each sample.
+    """
+
+    params: dict
+    r: np.ndarray
+    arc: np.ndarray
+    h: np.ndarray
+    V: np.ndarray
+    gamma: np.ndarray
+    m: np.ndarray
+    alpha_deg: np.ndarray
+    s: np.ndarray
+    mach: np.ndarray
+    fuel_kg_m: np.ndarray
+    J_kg_m: float
+    mean_mach: float
+    r_f: float
+    converged: bool
+
+    @property
+    def switches(self):
+        return np.array([self.params["r_u_m"], self.params["r_d_m"]])
+
+
+def fly_profile(params: dict, cfg: ModelConfig, mass_varying: bool, mass0_kg: float,
+                per_arc: int = 400) -> SeedTrajectory:
+    """Fly a Table-5-style parameter set through the inverse dynamics.
+
+    Parameters
+    ----------
+    params : dict
+        ``h_a_m, h_b_m, h_c_m, r_f_m, M0, r_u_m, r_d_m`` and optionally ``eta``; M0 is the
+        Mach number at r = 0 (V0 = M0 a(h(0))).
+    cfg : ModelConfig
+    mass_varying : bool
+    mass0_kg : float
+    per_arc : int
+        Samples per arc (uniform in range).
+    """
+    pr = dict(params)
+    prof = lambda r: harmonic_profile(r, pr["h_a_m"], pr["h_b_m"], pr["h_c_m"], pr["r_f_m"], pr.get("eta", 0.0))
+    r_f, r_u, r_d = pr["r_f_m"], pr["r_u_m"], pr["r_d_m"]
+    h0 = prof(0.0)[0]
+    from ..models.dynamics import air
+
+    V0 = pr["M0"] * float(air(h0, cfg)[1])
+    edges = [0.0, r_u, r_d, r_f]
+    state = np.array([V0, mass0_kg])
+    rows, ok_all = [], True
+    for j, s in enumerate((0.0, 1.0, 0.0)):
+
+        def rhs(r, y, s=s):
+            h, dh, d2h = prof(r)
+            m = y[1] if mass_varying else mass0_kg
+            al, gam, _, ok, fp = inverse_dynamics(h, dh, d2h, y[0], m, s, cfg)
+            dV, dm = rates_on_profile(fp, cfg)
+            return [float(dV), float(dm) if mass_varying else 0.0]
+
+        rr = np.linspace(edges[j], edges[j + 1], per_arc)
+        sol = solve_ivp(rhs, (edges[j], edges[j + 1]), state, method="DOP853", rtol=1e-11, atol=1e-9,
+                        t_eval=rr)
+        ok_all &= bool(sol.success)
+        state = sol.y[:, -1]
+        h, dh, d2h = prof(rr)
+        m = sol.y[1] if mass_varying else np.full(rr.size, mass0_kg)
+        al, gam, _, ok, fp = inverse_dynamics(h, dh, d2h, sol.y[0], m, s, cfg)
+        ok_all &= bool(np.all(ok))
+        fuel = -rates_on_profile(fp, cfg)[1]
+        rows.append((rr, np.full(rr.size, j), h, sol.y[0], gam, m, al, np.full(rr.size, s), fp.mach, fuel))
+    cat = [np.concatenate(c) for c in zip(*rows)]
+    r, arc, h, V, gam, m, al, s, M, fuel = cat
+    J = _range_mean(r, arc, fuel)
+    return SeedTrajectory(pr, r, arc, h, V, gam, m, al, s, M, fuel, J, _range_mean(r, arc, M), r_f, ok_all)
+
+
+def _range_mean(r, arc, f):
+    """(1/r_f) int f dr, trapezoid per arc (the arcs' grids are uniform and fine)."""
+    tot = 0.0
+    for j in np.unique(arc):
+        sel = arc == j
+        tot += np.trapezoid(f[sel], r[sel])
+    return tot / (r[-1] - r[0])
+
+
+# ------------------------------------------------------------------------------------------
+# costates by least squares
+# ------------------------------------------------------------------------------------------
+def _adjoint_affine(ocp: CruiseOCP, Y, alpha, s, p):
+    """Adjoint right-hand side -dH~/dx~ as an affine map of theta = (lam~, nu).
+
+    Returns A (m, nx, nx + 2): column j < nx is the map of unit lam~_j, column nx the
+    constant term, column nx + 1 the nu term.  Exact (complex step; H~ is affine in theta).
+    """
+    nx = ocp.nx
+    m_ = Y.shape[1]
+    cols = []
+    basis = [np.eye(nx)[j] for j in range(nx)] + [np.zeros(nx), np.zeros(nx)]
+    for j, lam in enumerate(basis):
+        pj = np.array(p, float)
+        if ocp.i_nu is not None:
+            pj[ocp.i_nu] = 1.0 if j == nx + 1 else 0.0
+        Yj = np.array(Y[:2 * nx], float)
+        Yj[nx:] = lam[:, None]
+        Yc = np.broadcast_to(Yj[:, None, :], (2 * nx, nx, m_)).astype(complex)
+        Yc[np.arange(nx), np.arange(nx), :] += 1j * CS_STEP
+        cols.append(-ocp.hamiltonian(Yc, alpha, s, pj).imag / CS_STEP)  # (nx, m)
+    A = np.stack(cols, axis=-1)  # (nx, m, nx+2)
+    A[..., :nx] -= A[..., nx:nx + 1]  # remove the constant from the unit columns
+    if ocp.i_nu is not None:
+        A[..., nx + 1] -= A[..., nx]
+    return np.moveaxis(A, 1, 0)
+
+
+def _alpha_affine(ocp: CruiseOCP, Y, alpha, s, p):
+    """dH~/dalpha and H~(1) - H~(0) at fixed alpha as affine maps of theta (rows (m, nx+2))."""
+    nx = ocp.nx
+    m_ = Y.shape[1]
+    rows_a, rows_b = [], []
+    for j in range(nx + 2):
+        lam = np.zeros((nx, m_))
+        if j < nx:
+            lam[j] = 1.0
+        Yj = np.concatenate([Y[:nx], lam])
+        pj = np.array(p, float)
+        if ocp.i_nu is not None:
+            pj[ocp.i_nu] = 0.0
+        Ha = ocp.alpha_derivatives(Yj, alpha, s, pj)[0]
+        dH = ocp.hamiltonian(Yj, alpha, 1.0, pj) - ocp.hamiltonian(Yj, alpha, 0.0, pj)
+        rows_a.append(Ha)
+        rows_b.append(dH)
+    a, b = np.stack(rows_a, -1), np.stack(rows_b, -1)
+    a[:, :nx] -= a[:, nx:nx + 1]
+    b[:, :nx] -= b[:, nx:nx + 1]
+    a[:, nx + 1] = 0.0  # M does not depend on alpha or s
+    b[:, nx + 1] = 0.0
+    return a, b
+
+
+def costate_seed(ocp: CruiseOCP, seed: SeedTrajectory, p, terminal: str = "periodic",
+                 w_bc: float = 1e3, iterations: int = 3):
+    """Least-squares lam~(0) and nu along a seed trajectory.
+
+    The adjoint ODE lam~' = A(tau) theta (affine in theta = (lam~, nu)) is integrated by RK4 on
+    the seed grid (midpoints by linear interpolation of the coefficients), giving
+    lam~(tau) = Phi(tau) lam~(0) + psi(tau) + nu chi(tau).  Fitted equations, weighted:
+    dH~/dalpha / H_aa = 0 at every sample (degrees of alpha), the costate boundary conditions
+    (``terminal="periodic"``: lam~(1) = lam~(0) for h, V, gamma and lam_m(1) = 0; ``"free_mass"``:
+    only lam_m(1) = 0) and the switching conditions at r_u, r_d (weight ``w_bc``).
+
+    Returns
+    -------
+    lam0 : ndarray (nx,)
+    nu : float
+    lam : ndarray (nx, K)   costates along the seed grid
+    info : dict   residual norms
+    """
+    nx = ocp.nx
+    Y = np.zeros((ocp.n, seed.r.size))
+    Y[:nx] = ocp.scale_state(seed.h, seed.V, seed.gamma, seed.m)
+    tau = seed.r / seed.r_f
+    A = _adjoint_affine(ocp, Y, seed.alpha_deg, seed.s, p)  # (K, nx, nx+2)
+    # propagate the affine fundamental matrix G (nx, nx+2): lam = G @ [lam0; 1; nu]
+    K = tau.size
+    G = np.zeros((K, nx, nx + 2))
+    G[0, :, :nx] = np.eye(nx)
+    ext = lambda Gk: np.concatenate([Gk, np.eye(nx + 2)[nx:]], axis=0)  # (nx+2, nx+2)
+    for i in range(K - 1):
+        dt = tau[i + 1] - tau[i]
+        if dt <= 0:
+            G[i + 1] = G[i]
+            continue
+        A0, A1 = A[i], A[i + 1]
+        Am = 0.5 * (A0 + A1)
+        k1 = A0 @ ext(G[i])
+        k2 = Am @ ext(G[i] + 0.5 * dt * k1)
+        k3 = Am @ ext(G[i] + 0.5 * dt * k2)
+        k4 = A1 @ ext(G[i] + dt * k3)
+        G[i + 1] = G[i] + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    a, b = _alpha_affine(ocp, Y, seed.alpha_deg, seed.s, p)  # (K, nx+2)
+    ra = np.einsum("kj,kjl->kl", a[:, :nx], G)
+    rb = np.einsum("kj,kjl->kl", b[:, :nx], G)
+    ra[:, nx:] += a[:, nx:]
+    rb[:, nx:] += b[:, nx:]
+    # boundary rows of the costates: rows (nx+2) affine in [lam0; 1; nu]
+    E0 = np.concatenate([np.eye(nx), np.zeros((nx, 2))], axis=1)
+    bc_rows = []
+    n_per = 3
+    if terminal == "periodic":
+        bc_rows += [G[-1][j] - E0[j] for j in range(n_per)]
+    if ocp.mass_varying:
+        bc_rows.append(G[-1][3])
+    sw = [np.flatnonzero((seed.arc == j))[-1] for j in range(ocp.n_switch)]
+    sw_rows = [rb[i] for i in sw]
+    w = np.ones(K)
+    theta = None
+    for _ in range(iterations):
+        rows = np.concatenate([ra * w[:, None], w_bc * np.array(bc_rows + sw_rows)], axis=0)
+        mask = np.ones(nx + 2, bool)
+        mask[nx] = False
+        if ocp.i_nu is None:
+            mask[nx + 1] = False
+        Amat, rhs = rows[:, mask], -rows[:, nx]
+        sol, *_ = np.linalg.lstsq(Amat, rhs, rcond=None)
+        theta = np.zeros(nx + 2)
+        theta[mask] = sol
+        theta[nx] = 1.0
+        lam = np.einsum("kjl,l->jk", G, theta)
+        # reweight by 1/H_aa at the current costates (misfit in degrees of alpha)
+        Yl = Y.copy()
+        Yl[nx:2 * nx] = lam
+        pp = np.array(p, float)
+        if ocp.i_nu is not None:
+            pp[ocp.i_nu] = theta[nx + 1]
+        Haa = ocp.alpha_derivatives(Yl, seed.alpha_deg, seed.s, pp)[1]
+        w = 1.0 / np.maximum(np.abs(Haa), 1e-12 * np.max(np.abs(Haa)))
+    misfit_deg = (ra @ theta) * w
+    info = dict(alpha_misfit_rms_deg=float(np.sqrt(np.mean(misfit_deg ** 2))),
+                alpha_misfit_max_deg=float(np.max(np.abs(misfit_deg))),
+                bc_residual=float(np.linalg.norm(np.array(bc_rows + sw_rows) @ theta)))
+    return theta[:nx], (theta[nx + 1] if ocp.i_nu is not None else 0.0), lam, info

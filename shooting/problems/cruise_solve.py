@@ -1,0 +1,576 @@
+"""The exact periodic and damped cruise TPBVPs solved by multiple shooting from their seeds.
+
+Cases (``CASES``):
+
+* ``periodic-P1`` ... ``periodic-P4``: exactly periodic h, V, gamma and costates with the
+  range-mean Mach number held at the seed's value (MODEL.md item 5); P1 constant speed of
+  sound and mass, P2 a(h), P3 varying mass (m not periodic, lam_m(r_f) = 0), P4 also r_f free
+  (transversality H~ = J~ + nu M_bar).  Constant mass: phase condition gamma(0) = 0 and the
+  lam_gamma periodicity equation dropped (H~ is conserved).  Varying mass: the phase is free by
+  default (m(0) = m0 breaks the shift symmetry) or fixed by gamma(0) = 0 (``phase="gamma0"``).
+* ``damped-P5``: initial state of the P5 seed; at r_f the K.E./P.E. ratio equal to its initial
+  value, h and gamma as the damped profile (Eq. 42) gives them, m free (lam_m(r_f) = 0).
+
+Each solve: the seed (parameterized trajectory, repaired to exact periodicity by the end of
+the burn r_d for the periodic cases; least-squares costates), the engine
+(:func:`shooting.engine.solve_bvp`, switching points as unknowns), then an independent
+DOP853 integration of the converged initial state that gives the histories and the
+necessary-condition checks: dH/dalpha = 0, the switching function's sign against the
+throttle, H~ constant, closure of the period.  A converged extremal whose switching function
+has the wrong sign is reported as such (status 1), not as an optimum.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import cumulative_trapezoid, solve_ivp
+from scipy.optimize import OptimizeResult, brentq
+
+from ..engine import solve_bvp
+from ..errors import InputError
+from ..models.config import DEFAULT, ModelConfig
+from ..models.steady import optimal_altitude, steady_cruise_mass_varying
+from ..models.vehicle import heating_rate_W_cm2, load_factor
+from .cases import case_config
+from .cruise_seed import SeedTrajectory, costate_seed, fly_profile, harmonic_profile, specific_energy
+from .cruise_tpbvp import CruiseOCP, R_REF_M
+from .paper import TABLE5
+
+__all__ = ["CruiseCase", "CASES", "CruiseResult", "MESSAGES", "prepare_seed", "solve_case",
+           "periodic_bc", "damped_bc", "fd_bc_jac", "integrate_solution", "SEED_KEYS"]
+
+SEED_KEYS = ("h_a_m", "h_b_m", "h_c_m", "r_f_m", "M0", "r_u_m", "r_d_m", "eta")
+
+
+@dataclass(frozen=True)
+class CruiseCase:
+    """One exact-TPBVP case."""
+
+    name: str
+    seed_case: str  #: the parameterization it is seeded from (Table 3)
+    kind: str  #: "periodic" or "damped"
+    mass_varying: bool
+    free_range: bool
+    description: str
+
+
+CASES = {
+    "periodic-P1": CruiseCase("periodic-P1", "P1", "periodic", False, False,
+                              "constant speed of sound and mass, r_f fixed, mean Mach fixed"),
+    "periodic-P2": CruiseCase("periodic-P2", "P2", "periodic", False, False,
+                              "a(h), constant mass, r_f fixed, mean Mach fixed"),
+    "periodic-P3": CruiseCase("periodic-P3", "P3", "periodic", True, False,
+                              "a(h), varying mass (m not periodic), r_f fixed, mean Mach fixed"),
+    "periodic-P4": CruiseCase("periodic-P4", "P4", "periodic", True, True,
+                              "a(h), varying mass, r_f free (transversality), mean Mach fixed"),
+    "damped-P5": CruiseCase("damped-P5", "P5", "damped", True, False,
+                            "initial state of P5, K.E./P.E.(r_f) = K.E./P.E.(0), h and gamma at r_f "
+                            "from Eq. 42, r_f fixed"),
+}
+
+#: status -> message (what happened, what to try)
+MESSAGES = {
+    0: "Converged to an extremal that satisfies the necessary conditions checked (dH/dalpha = 0, "
+       "switching-function signs, H constant, closure).",
+    1: "Converged to an extremal of the WRONG arc structure: the switching function has the wrong "
+       "sign on part of an arc, so this is not an optimum. Try: more burn arcs (throttle arcs), "
+       "or the relaxed-throttle continuation to discover the arc structure.",
+    2: "The multiple-shooting solve did not converge (engine: {detail}). Try: a perturbed or "
+       "repaired seed, more nodes, or continuation from an easier case.",
+    3: "Converged, but a necessary-condition check failed ({detail}). Try: a tighter integrator "
+       "tolerance or more nodes.",
+}
+
+
+class CruiseResult(OptimizeResult):
+    """Result of :func:`solve_case` (an ``OptimizeResult``; see :meth:`summary` for the keys)."""
+
+    def summary(self) -> dict:
+        """The JSON-able summary used by ``shooting solve --json``."""
+        keys = ["case", "status", "success", "message", "optimal", "J_kg_m", "J_us1976_kg_m",
+                "seed_J_kg_m", "seed_J_us1976_kg_m", "seed_periodicity_defect", "energy_corrected_J_kg_m",
+                "savings_pct", "savings_vs_seed_pct", "J_ss_kg_m", "steady", "periodicity_defect",
+                "engine_residual", "iterations", "nfev", "solve_time_s", "us1976_solve_time_s",
+                "r_f_m", "r_u_m", "r_d_m", "switches_m", "mean_mach", "nu", "energy", "checks",
+                "seed", "paper", "atmosphere", "us1976", "histories_max", "model"]
+        return {k: self[k] for k in keys if k in self}
+
+
+# ------------------------------------------------------------------------------------------
+# boundary conditions
+# ------------------------------------------------------------------------------------------
+def periodic_bc(ocp: CruiseOCP, phase: str = "gamma0"):
+    """Boundary conditions of the periodic problem, ``bc(ya, yb, p, ys)`` -> (n + k,).
+
+    h, V, gamma periodic; lam_h, lam_V periodic; lam_gamma periodic unless ``phase="gamma0"``
+    (then gamma(0) = 0 replaces it: with constant mass this is the phase condition and the
+    dropped equation is implied by the conserved H~); varying mass: m(0) = m0, lam_m(1) = 0;
+    z_J(0) = z_M(0) = 0, z_M(1) = M_bar; r_f free: H~(0) = z_J(1) + nu M_bar; Delta = 0 at
+    every switching point.
+    """
+    nx = ocp.nx
+    if phase not in ("gamma0", "free"):
+        raise InputError("phase", f"unknown value {phase!r}", "gamma0 | free")
+    if phase == "free" and not ocp.mass_varying:
+        raise InputError("phase", "free phase with constant mass leaves the shift symmetry unfixed",
+                         "gamma0 for constant mass")
+    lam_per = [nx, nx + 1] + ([nx + 2] if phase == "free" else [])
+    m0 = ocp.mass0_kg / ocp.scales.mass_kg
+
+    def bc(ya, yb, p, ys):
+        r = [yb[i] - ya[i] for i in (0, 1, 2)] + [yb[i] - ya[i] for i in lam_per]
+        if phase == "gamma0":
+            r.append(ya[2])
+        if ocp.mass_varying:
+            r += [ya[3] - m0, yb[2 * nx - 1]]
+        r += [ya[ocp.iJ], ya[ocp.iM], yb[ocp.iM] - ocp.mean_mach]
+        if ocp.free_range:
+            H0 = ocp.hamiltonian_value(ya[:, None], ocp.throttle[0], p)[0]
+            r.append(H0 - yb[ocp.iJ] - ocp.nu(p) * ocp.mean_mach)
+        if ocp.n_switch:
+            r += list(ocp.switching_function(ys, p)[0])
+        return np.array(r, float)
+
+    return bc
+
+
+def ke_pe_ratio(h, V, cfg: ModelConfig):
+    """K.E./P.E. = (V^2/2) / (g0 R0 h / (R0 + h)) (MODEL.md; mass cancels)."""
+    return 0.5 * V * V / (cfg.g0_m_s2 * cfg.R0_m * h / (cfg.R0_m + h))
+
+
+def damped_bc(ocp: CruiseOCP, x0, h_f, gamma_f):
+    """Boundary conditions of the damped problem: x(0) = x0 (SI, (nx,)), h(1) = h_f,
+    gamma(1) = gamma_f, K.E./P.E.(1) = K.E./P.E.(0), lam_m(1) = 0, z_J(0) = z_M(0) = 0,
+    Delta = 0 at the switching points."""
+    nx, sc, cfg = ocp.nx, ocp.scales, ocp.cfg
+    x0s = ocp.scale_state(*x0)
+    ratio0 = ke_pe_ratio(x0[0], x0[1], cfg)
+
+    def bc(ya, yb, p, ys):
+        h, V = yb[0] * sc.h_m, yb[1] * sc.V_m_s
+        r = [ya[i] - x0s[i] for i in range(nx)]
+        r += [yb[0] - h_f / sc.h_m, yb[2] - gamma_f / sc.gamma_rad, ke_pe_ratio(h, V, cfg) / ratio0 - 1.0]
+        r += [yb[2 * nx - 1], ya[ocp.iJ], ya[ocp.iM]]
+        if ocp.n_switch:
+            r += list(ocp.switching_function(ys, p)[0])
+        return np.array(r, float)
+
+    return bc
+
+
+def fd_bc_jac(bc, step: float = 1e-7):
+    """Central-difference ``bc_jac(ya, yb, p, ys)`` -> dya (r, n), dyb (r, n), dp (r, k),
+    dys (r, n, n_switch), in the engine's multi-arc convention."""
+
+    def jac(ya, yb, p, ys):
+        n, k, ns = ya.size, p.size, ys.shape[1]
+        w0 = np.concatenate([ya, yb, p, ys.T.ravel()])
+
+        def split(w):
+            return w[:n], w[n:2 * n], w[2 * n:2 * n + k], w[2 * n + k:].reshape(ns, n).T
+
+        cols = []
+        for j in range(w0.size):
+            d = step * max(1.0, abs(w0[j]))
+            wp, wm = w0.copy(), w0.copy()
+            wp[j] += d
+            wm[j] -= d
+            cols.append((bc(*split(wp)) - bc(*split(wm))) / (2.0 * d))
+        D = np.array(cols).T
+        r = D.shape[0]
+        return (D[:, :n], D[:, n:2 * n], D[:, 2 * n:2 * n + k],
+                D[:, 2 * n + k:].reshape(r, ns, n).transpose(0, 2, 1))
+
+    return jac
+
+
+# ------------------------------------------------------------------------------------------
+# seeds
+# ------------------------------------------------------------------------------------------
+def seed_params(case: CruiseCase) -> dict:
+    """The published Table 5 set of the case's parameterization (only the profile keys)."""
+    ref = TABLE5[case.seed_case]
+    return {k: ref[k] for k in SEED_KEYS if k in ref}
+
+
+def repair_periodic(params: dict, cfg: ModelConfig, mass_varying: bool, mass0_kg: float,
+                    per_arc: int = 300):
+    """Adjust r_d (end of the burn) until V(r_f) = V(0) along the profile (brentq).
+
+    Returns
+    -------
+    params : dict   the repaired set
+    seed : SeedTrajectory
+    defect_before : float   |M(r_f) - M(0)| of the unrepaired set
+    """
+    base = fly_profile(params, cfg, mass_varying, mass0_kg, per_arc)
+
+    def g(r_d):
+        s = fly_profile(dict(params, r_d_m=r_d), cfg, mass_varying, mass0_kg, per_arc=2)
+        return (s.V[-1] - s.V[0]) / s.V[0]
+
+    rd = params["r_d_m"]
+    lo, hi = rd - 60e3, min(rd + 120e3, params["r_f_m"] - 1e3)
+    glo, ghi = g(lo), g(hi)
+    if not glo * ghi < 0:
+        raise InputError("seed", f"cannot repair periodicity by r_d in [{lo:.0f}, {hi:.0f}] m",
+                         "a parameter set within ~0.3 in Mach of periodic")
+    rd_new = brentq(g, lo, hi, xtol=1e-6, rtol=1e-13)
+    fixed = dict(params, r_d_m=rd_new)
+    return fixed, fly_profile(fixed, cfg, mass_varying, mass0_kg, per_arc), abs(base.mach[-1] - base.mach[0])
+
+
+def _ocp_for(case: CruiseCase, cfg: ModelConfig, seed: SeedTrajectory, mass0_kg: float) -> CruiseOCP:
+    return CruiseOCP(cfg=cfg, mass_varying=case.mass_varying, mass0_kg=mass0_kg, r_f_m=seed.r_f,
+                     free_range=case.free_range,
+                     mean_mach=seed.mean_mach if case.kind == "periodic" else None)
+
+
+def _initial_p(ocp: CruiseOCP, seed: SeedTrajectory):
+    p = list(seed.switches / seed.r_f)
+    if ocp.i_nu is not None:
+        p.append(0.0)
+    if ocp.free_range:
+        p.append(seed.r_f / R_REF_M)
+    return np.array(p)
+
+
+def guess_from_seed(ocp: CruiseOCP, seed: SeedTrajectory, p, nodes_per_arc: int = 10,
+                    terminal: str = "periodic"):
+    """Nodes (tau), node states (n, m), parameters and the costate-fit report of a seed."""
+    lam0, nu, lam, info = costate_seed(ocp, seed, p, terminal=terminal)
+    p = np.array(p, float)
+    if ocp.i_nu is not None:
+        p[ocp.i_nu] = nu
+    nx = ocp.nx
+    tau = seed.r / seed.r_f
+    Y = np.zeros((ocp.n, tau.size))
+    Y[:nx] = ocp.scale_state(seed.h, seed.V, seed.gamma, seed.m)
+    Y[nx:2 * nx] = lam
+    Y[ocp.iJ] = cumulative_trapezoid(seed.fuel_kg_m / ocp.scales.J_kg_m, tau, initial=0.0)
+    Y[ocp.iM] = cumulative_trapezoid(seed.mach, tau, initial=0.0)
+    picks = []
+    for j in range(ocp.n_switch + 1):
+        idx = np.flatnonzero(seed.arc == j)
+        picks.append(idx[np.unique(np.linspace(0, idx.size - 1, nodes_per_arc + 1).round().astype(int))])
+    picks = np.concatenate(picks)
+    _, first = np.unique(tau[picks], return_index=True)  # arc ends coincide with the next arc's start
+    cols = picks[first]
+    return tau[cols], Y[:, cols], p, info
+
+
+# ------------------------------------------------------------------------------------------
+# independent integration and checks
+# ------------------------------------------------------------------------------------------
+def integrate_solution(ocp: CruiseOCP, y0, p, per_arc: int = 400, rtol: float = 1e-12):
+    """Integrate the necessary conditions forward from ``y0`` across the arcs (DOP853).
+
+    Independent of the shooting engine: checks the closure of the period and gives the
+    histories.  Returns a dict of arrays over a grid of ``per_arc`` samples per arc (``tau``,
+    ``arc``, ``Y`` (n, K)) and ``y_end`` (n,).
+    """
+    edges = np.concatenate([[0.0], ocp.switches(p), [1.0]])
+    y = np.array(y0, float)
+    taus, Ys, arcs = [], [], []
+    nfev = 0
+    for j, s in enumerate(ocp.throttle):
+        sv = np.array([s])
+
+        def f(t, yy, sv=sv):
+            return ocp.rhs(yy[:, None], sv, p)[:, 0]
+
+        sol = solve_ivp(f, (edges[j], edges[j + 1]), y, method="DOP853", rtol=rtol, atol=rtol * 1e-2,
+                        dense_output=True)
+        nfev += sol.nfev
+        if not sol.success:
+            return dict(success=False, message=sol.message)
+        y = sol.y[:, -1]
+        t = np.linspace(edges[j], edges[j + 1], per_arc)
+        taus.append(t)
+        Ys.append(sol.sol(t))
+        arcs.append(np.full(per_arc, j))
+    return dict(success=True, tau=np.concatenate(taus), arc=np.concatenate(arcs), Y=np.concatenate(Ys, axis=1),
+                y_end=y, nfev=nfev)
+
+
+def histories(ocp: CruiseOCP, traj: dict, p) -> dict:
+    """Physical histories along an integrated solution (SI; alpha in degrees)."""
+    Y, arc = traj["Y"], traj["arc"]
+    s = ocp.arc_throttle(arc)
+    al, Haa, ok = ocp.alpha_star(Y, s, p)
+    Ha = ocp.alpha_derivatives(Y, al, s, p)[0]
+    D, _, _ = ocp.switching_function(Y, p)
+    H = ocp.hamiltonian(Y[:ocp.iJ], al, s, p)
+    fp, L, f, M = ocp.terms(Y[:ocp.nx], al, s)
+    rf = ocp.r_f(p)
+    return dict(r_m=traj["tau"] * rf, tau=traj["tau"], arc=arc, throttle=s, h_m=fp.h_m, V_m_s=fp.V_m_s,
+                gamma_rad=fp.gamma_rad, mass_kg=fp.mass_kg, alpha_deg=al, mach=M,
+                lift_to_drag=fp.L_N / fp.D_N,
+                load_factor=load_factor(fp.T_N, fp.D_N, fp.L_N, al, fp.mass_kg, ocp.cfg),
+                heating_W_cm2=heating_rate_W_cm2(fp.rho_kg_m3, fp.V_m_s), fuel_kg_m=L * ocp.scales.J_kg_m,
+                switching_function=D, hamiltonian=H, dH_dalpha_deg=Ha / Haa, H_aa=Haa, alpha_ok=ok,
+                costates=Y[ocp.nx:2 * ocp.nx])
+
+
+def necessary_conditions(ocp: CruiseOCP, hist: dict, tol_delta: float = 1e-7) -> dict:
+    """Checks along a solution: dH/dalpha = 0, Delta's sign against s, H~ constant, singular arcs.
+
+    ``tol_delta`` is relative to max |Delta|: values of the wrong sign smaller than that
+    (near the switching points, rounding) are not counted.
+    """
+    D, s = hist["switching_function"], hist["throttle"]
+    scale = float(np.max(np.abs(D)))
+    wrong = np.where(s > 0.5, D, -D)  # > 0 where the sign is wrong
+    worst = float(np.max(wrong))
+    frac_wrong = float(np.mean(wrong > tol_delta * scale))
+    H = hist["hamiltonian"]
+    Hvar = float((H.max() - H.min()) / max(abs(np.mean(H)), 1e-300))
+    small = np.abs(D) < 1e-6 * scale
+    # a singular arc: |Delta| ~ 0 on a run of > 1 % of the samples
+    run, longest = 0, 0
+    for v in small:
+        run = run + 1 if v else 0
+        longest = max(longest, run)
+    singular = longest > 0.01 * D.size
+    out = dict(dH_dalpha_max_deg=float(np.max(np.abs(hist["dH_dalpha_deg"]))),
+               alpha_minimum=bool(np.all(hist["alpha_ok"])),
+               switching_wrong_sign_max=worst / scale, switching_wrong_sign_fraction=frac_wrong,
+               switching_sign_ok=frac_wrong == 0.0, hamiltonian_relative_variation=Hvar,
+               singular_arc=bool(singular))
+    out["passed"] = bool(out["dH_dalpha_max_deg"] < 1e-8 and out["alpha_minimum"] and out["switching_sign_ok"]
+                         and Hvar < 1e-7 and not singular)
+    return out
+
+
+def _defect(ocp: CruiseOCP, y0, y_end, kind: str, ends=None):
+    """Relative periodicity defect max(|dh|/h, |dV|/V, |dgamma|/1 rad... scaled) (periodic), or
+    the largest relative terminal residual (damped: h(r_f), gamma(r_f), K.E./P.E.(r_f))."""
+    sc = ocp.scales
+    if kind == "damped":
+        h_f, gamma_f, ratio0 = ends
+        h, V = y_end[0] * sc.h_m, y_end[1] * sc.V_m_s
+        g = y_end[2] * sc.gamma_rad
+        return float(max(abs(h / h_f - 1.0), abs(g - gamma_f), abs(ke_pe_ratio(h, V, ocp.cfg) / ratio0 - 1.0)))
+    d = np.abs(y_end[:3] - y0[:3]) / np.maximum(np.abs(y0[:3]), 1.0)
+    return float(np.max(d))
+
+
+# ------------------------------------------------------------------------------------------
+# the solve
+# ------------------------------------------------------------------------------------------
+def prepare_seed(case: CruiseCase, cfg: ModelConfig, params: dict | None = None, mass0_kg: float | None = None,
+                 repair: bool = True):
+    """Seed trajectory of a case in the TPBVP's model ``cfg``.
+
+    Returns ``(params, seed, defect_before)``; periodic cases are repaired to exact periodicity
+    (r_d adjusted) unless ``repair=False``.
+    """
+    params = dict(seed_params(case) if params is None else params)
+    m0 = cfg.vehicle.mass0_kg if mass0_kg is None else mass0_kg
+    if case.kind == "periodic" and repair:
+        return repair_periodic(params, cfg, case.mass_varying, m0)
+    seed = fly_profile(params, cfg, case.mass_varying, m0)
+    return params, seed, abs(seed.mach[-1] - seed.mach[0])
+
+
+def _damped_ends(params, seed: SeedTrajectory, cfg):
+    r_f = params["r_f_m"]
+    h_f, dh_f, _ = harmonic_profile(r_f, params["h_a_m"], params["h_b_m"], params["h_c_m"], r_f, params.get("eta", 0.0))
+    gamma_f = float(np.arctan(dh_f / (1.0 + h_f / cfg.R0_m)))
+    x0 = (seed.h[0], seed.V[0], seed.gamma[0], seed.m[0])
+    return x0, float(h_f), gamma_f
+
+
+def _engine_solve(ocp, bc, x, y, p, tol, max_iter, sinks, name, verbose):
+    return solve_bvp(ocp.fun, bc, x, y, p, switches=list(range(ocp.n_switch)), bc_jac=fd_bc_jac(bc), tol=tol,
+                     bc_tol=tol, max_iter=max_iter, sinks=sinks, verbose=verbose, state_names=ocp.state_names,
+                     x_name="tau (r / r_f)", name=name, model=ocp.cfg.as_dict(),
+                     problem_info={"case": name, "throttle_arcs": list(ocp.throttle)})
+
+
+def _strip_switch_nodes(x, y, p, ns):
+    sw = p[:ns]
+    keep = np.ones(x.size, bool)
+    for s in sw:
+        keep &= np.abs(x - s) > 1e-12
+    keep[0] = keep[-1] = True
+    return x[keep], y[:, keep]
+
+
+def solve_case(name: str, base: ModelConfig = DEFAULT, *, params: dict | None = None, phase: str | None = None,
+               free_range: bool | None = None, tol: float = 1e-10, max_iter: int = 40, nodes_per_arc: int = 10,
+               sinks=None, both_atmospheres: bool = True, seed_cache: dict | None = None, perturb=None,
+               verbose: int = 0) -> CruiseResult:
+    """Solve one exact case from its seed.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`CASES`.
+    base : ModelConfig
+        Model options (the case sets the speed of sound; the TPBVP uses ``atmosphere="smooth"``).
+    params : dict, optional
+        Seed parameter set (Table 5 keys); default the published set of the parameterization.
+    phase : {"gamma0", "free"}, optional
+        Periodic cases: phase condition (default: gamma0 with constant mass, free with mass).
+    free_range : bool, optional
+        Override the case's r_f (fixed or free).
+    tol : float
+        Engine tolerance (scaled continuity defects and boundary residuals).
+    sinks : telemetry sink(s), optional
+    both_atmospheres : bool
+        Also re-solve under the tabulated 1976 standard (continuation from the smooth solution).
+    seed_cache : dict, optional
+        Memo of prepared seeds (keyed by case and model), for repeated solves.
+    perturb : callable, optional
+        ``perturb(x, y, p) -> (x, y, p)`` applied to the initial guess (robustness tests).
+
+    Returns
+    -------
+    CruiseResult
+    """
+    if name not in CASES:
+        raise InputError("case", f"unknown case {name!r}", " | ".join(CASES))
+    case = CASES[name]
+    if free_range is not None:
+        case = dataclasses.replace(case, free_range=bool(free_range))
+    cfg = case_config(case.seed_case, base).replace(atmosphere="smooth")
+    m0 = cfg.vehicle.mass0_kg
+    key = (case.name, cfg, None if params is None else tuple(sorted(params.items())))
+    t_seed = time.perf_counter()
+    if seed_cache is not None and key in seed_cache:
+        sp, seed, defect0 = seed_cache[key]
+    else:
+        sp, seed, defect0 = prepare_seed(case, cfg, params, m0)
+        if seed_cache is not None:
+            seed_cache[key] = (sp, seed, defect0)
+    ocp = _ocp_for(case, cfg, seed, m0)
+    if case.kind == "periodic":
+        phase = phase or ("free" if case.mass_varying else "gamma0")
+        bc = periodic_bc(ocp, phase)
+        terminal = "periodic"
+    else:
+        x0, h_f, gamma_f = _damped_ends(sp, seed, cfg)
+        bc = damped_bc(ocp, x0, h_f, gamma_f)
+        terminal = "free_mass"
+    x, y, p, fit = guess_from_seed(ocp, seed, _initial_p(ocp, seed), nodes_per_arc, terminal)
+    t_seed = time.perf_counter() - t_seed
+    if perturb is not None:
+        x, y, p = perturb(x, y, p)
+    t0 = time.perf_counter()
+    res = _engine_solve(ocp, bc, x, y, p, tol, max_iter, sinks, name, verbose)
+    t_solve = time.perf_counter() - t0
+    out = CruiseResult(case=name, kind=case.kind, ocp=ocp, engine=res, seed_trajectory=seed, seed_fit=fit,
+                       seed_params=sp, seed_time_s=t_seed, solve_time_s=t_solve, iterations=int(res.niter),
+                       nfev=int(res.nfev), engine_residual=float(res.residual_norm), atmosphere="smooth",
+                       model=cfg.as_dict(), phase=phase if case.kind == "periodic" else None)
+    out["seed_J_kg_m"] = seed.J_kg_m
+    out["seed_periodicity_defect"] = float(defect0)
+    out["paper"] = {k: TABLE5[case.seed_case][k] for k in ("J_p_kg_m", "J_ss_kg_m", "savings_pct")}
+    out["seed"] = dict(params=sp, mean_mach=seed.mean_mach, costate_fit=fit, repaired=case.kind == "periodic")
+    if not res.success:
+        out.update(status=2, success=False, optimal=False, message=MESSAGES[2].format(detail=res.message))
+        return out
+    p = np.asarray(res.p, float)
+    _finish(out, ocp, bc, res.y[:, 0], p, case)
+    if both_atmospheres:
+        _us1976(out, ocp, bc, res, p, case, tol, max_iter, sinks, name, verbose)
+    return out
+
+
+def _finish(out, ocp, bc, y0, p, case):
+    traj = integrate_solution(ocp, y0, p)
+    if not traj["success"]:
+        out.update(status=3, success=False, optimal=False,
+                   message=MESSAGES[3].format(detail=f"independent integration failed: {traj['message']}"))
+        return
+    hist = histories(ocp, traj, p)
+    checks = necessary_conditions(ocp, hist)
+    y_end = traj["y_end"]
+    ends = None
+    if case.kind == "damped":
+        x0, h_f, gamma_f = _damped_ends(out["seed_params"], out["seed_trajectory"], ocp.cfg)
+        ends = (h_f, gamma_f, ke_pe_ratio(x0[0], x0[1], ocp.cfg))
+    defect = _defect(ocp, y0, y_end, case.kind, ends)
+    checks["closure_defect"] = defect
+    sc, cfg = ocp.scales, ocp.cfg
+    J = float(y_end[ocp.iJ] * sc.J_kg_m)
+    rf = ocp.r_f(p)
+    e0 = float(specific_energy(hist["h_m"][0], hist["V_m_s"][0], cfg))
+    ef = float(specific_energy(hist["h_m"][-1], hist["V_m_s"][-1], cfg))
+    m_mean = float(np.mean(hist["mass_kg"]))
+    V_mean = float(np.mean(hist["V_m_s"]))
+    fuel_equiv = m_mean * (e0 - ef) / (cfg.g0_m_s2 * cfg.isp_s * V_mean)
+    Jc = J + fuel_equiv / rf
+    sw = ocp.switches(p) * rf
+    steady = _steady(ocp, case, float(np.mean(hist["mach"])), rf)
+    out.update(J_kg_m=J, energy_corrected_J_kg_m=Jc, periodicity_defect=defect, checks=checks,
+               r_f_m=rf, switches_m=sw.tolist(), r_u_m=float(sw[0]) if sw.size else None,
+               r_d_m=float(sw[-1]) if sw.size else None, nu=float(ocp.nu(p)),
+               mean_mach=float(np.mean(hist["mach"])) if case.kind == "damped" else ocp.mean_mach,
+               energy=dict(e0_J_kg=e0, ef_J_kg=ef, delta_e_J_kg=e0 - ef, fuel_equivalent_kg=fuel_equiv,
+                           relative_change=(ef - e0) / e0),
+               steady=steady, J_ss_kg_m=steady.get("J_ss_kg_m"), histories=hist,
+               histories_max=dict(heating_W_cm2=float(hist["heating_W_cm2"].max()),
+                                  load_factor=float(hist["load_factor"].max()),
+                                  alpha_deg_range=[float(hist["alpha_deg"].min()), float(hist["alpha_deg"].max())],
+                                  h_m_range=[float(hist["h_m"].min()), float(hist["h_m"].max())],
+                                  mach_range=[float(hist["mach"].min()), float(hist["mach"].max())]),
+               y0=np.array(y0), p=p)
+    out["savings_vs_seed_pct"] = 100.0 * (1.0 - J / out["seed_J_kg_m"])
+    Jss = steady.get("J_ss_kg_m")
+    out["savings_pct"] = None if Jss is None else 100.0 * (1.0 - J / Jss)
+    ok_checks = checks["passed"] and defect < 1e-9
+    if not checks["switching_sign_ok"]:
+        status = 1
+    elif not ok_checks:
+        status = 3
+    else:
+        status = 0
+    detail = ", ".join(k for k, v in [("dH/dalpha", checks["dH_dalpha_max_deg"] >= 1e-8),
+                                      ("H constant", checks["hamiltonian_relative_variation"] >= 1e-7),
+                                      ("singular arc", checks["singular_arc"]),
+                                      ("closure", defect >= 1e-9)] if v)
+    out.update(status=status, success=status == 0, optimal=status == 0,
+               message=MESSAGES[status].format(detail=detail))
+
+
+def _steady(ocp: CruiseOCP, case: CruiseCase, mach: float, r_f: float) -> dict:
+    """Steady cruise at the solution's mean Mach, optimal altitude, same model."""
+    cfg = ocp.cfg
+    opt = optimal_altitude(mach, cfg, ocp.mass0_kg)
+    d = dict(mach=mach, h_m=opt.h_m, message=opt.message)
+    if case.mass_varying:
+        sc = steady_cruise_mass_varying(opt.h_m, mach, r_f, cfg, ocp.mass0_kg)
+        d.update(J_ss_kg_m=sc.fuel_per_range_kg_m if sc.feasible else None, range_m=r_f)
+    else:
+        d.update(J_ss_kg_m=opt.fuel_per_range_kg_m)
+    return d
+
+
+def _us1976(out, ocp, bc_smooth, res, p, case, tol, max_iter, sinks, name, verbose):
+    """Re-solve under the tabulated 1976 standard from the smooth solution (continuation)."""
+    ocp76 = dataclasses.replace(ocp, cfg=ocp.cfg.replace(atmosphere="us1976"))
+    if case.kind == "periodic":
+        bc = periodic_bc(ocp76, out["phase"])
+    else:
+        x0, h_f, gamma_f = _damped_ends(out["seed_params"], out["seed_trajectory"], ocp.cfg)
+        bc = damped_bc(ocp76, x0, h_f, gamma_f)
+    x, y = _strip_switch_nodes(res.x, res.y, p, ocp.n_switch)
+    t0 = time.perf_counter()
+    r76 = _engine_solve(ocp76, bc, x, y, p, tol, max_iter, sinks, name + " (us1976)", verbose)
+    out["us1976_solve_time_s"] = time.perf_counter() - t0
+    seed76 = fly_profile(out["seed_params"], ocp76.cfg, case.mass_varying, ocp.mass0_kg)
+    out["seed_J_us1976_kg_m"] = seed76.J_kg_m
+    info = dict(success=bool(r76.success), message=r76.message, iterations=int(r76.niter),
+                seed_periodicity_defect=float(abs(seed76.mach[-1] - seed76.mach[0])))
+    if r76.success:
+        p76 = np.asarray(r76.p, float)
+        info.update(J_kg_m=float(r76.y[ocp.iJ, -1] * ocp.scales.J_kg_m),
+                    switches_m=(ocp76.switches(p76) * ocp76.r_f(p76)).tolist())
+        out["J_us1976_kg_m"] = info["J_kg_m"]
+    out["us1976"] = info
