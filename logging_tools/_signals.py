@@ -25,6 +25,9 @@ class Terminated(SystemExit):
     def __str__(self):
         return f"terminated by {signal.Signals(self.signum).name}"
 
+    def __repr__(self):
+        return f"Terminated({signal.Signals(self.signum).name})"
+
 
 class _State:
     depth = 0  # nesting of critical sections

@@ -23,7 +23,6 @@ on every path, or at interpreter exit.
 """
 from __future__ import annotations
 
-import importlib.metadata
 from typing import Any, Mapping
 
 from mcap.writer import CompressionType, Writer
@@ -75,9 +74,9 @@ class McapSink(FileSink):
         self.iterate_trajectories = bool(iterate_trajectories)
         self._file = open(self.path, "wb")
         self._writer = Writer(self._file, compression=_COMPRESSION[compression], enable_data_crcs=True)
-        self._writer.start(library=f"shooting {package_version()}, "
-                                   f"mcap-python {importlib.metadata.version('mcap')}")
-        self._writer.add_metadata("package", provenance())
+        package = provenance()
+        self._writer.start(library=f"shooting {package['version']}, mcap-python {package.get('mcap', '?')}")
+        self._writer.add_metadata("package", package)
         self._channels: dict[str, int] = {}
         self._seq: dict[str, int] = {}
         for topic, schema_name in TOPICS.items():

@@ -51,8 +51,8 @@ def utc_now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat()
 
 
-def provenance() -> dict[str, str]:
-    """Key/value strings for the MCAP ``package`` metadata record (and the rerun metadata)."""
+@functools.lru_cache(maxsize=1)
+def _static() -> tuple:
     import numpy
 
     rev, dirty = git_revision()
@@ -64,12 +64,20 @@ def provenance() -> dict[str, str]:
         "python": platform.python_version(),
         "numpy": numpy.__version__,
         "platform": platform.platform(),
-        "argv": " ".join(sys.argv),
-        "created_utc": utc_now(),
     }
     for dist in ("mcap", "rerun-sdk"):
         try:
             info[dist] = importlib.metadata.version(dist)
         except importlib.metadata.PackageNotFoundError:
             pass
-    return info
+    return tuple(info.items())
+
+
+def provenance() -> dict[str, str]:
+    """Key/value strings for the MCAP ``package`` metadata record (and the rerun metadata).
+
+    ``name``, ``version`` (``shooting.__version__``), ``git_revision`` (empty
+    outside a checkout), ``git_dirty``, ``python``, ``numpy``, ``platform``,
+    ``mcap``, ``rerun-sdk``, ``argv`` and ``created_utc``.
+    """
+    return {**dict(_static()), "argv": " ".join(sys.argv), "created_utc": utc_now()}

@@ -324,7 +324,8 @@ def _recording(p: Path, fmt: str, runs: dict, metadata: dict) -> Recording:
 def load_rrd(path) -> Recording:
     """Read a rerun recording written by :class:`~logging_tools.rerun_sink.RerunSink`.
 
-    Reads the exact records from the ``solver/config|iterate|final`` entities
+    Reads the exact records (``AnyValues(json=...)``) of the ``solver/config``,
+    ``convergence`` and ``solver/final`` entities and the ``TextLog`` of ``log``
     (``rerun.chunk.RrdReader``); the plotted ``Scalars`` are not needed.
     """
     from rerun.chunk import RrdReader
@@ -344,12 +345,14 @@ def load_rrd(path) -> Recording:
         ent = ch.entity_path.lstrip("/")
         prefix, _, rest = ent.partition("/") if ent.startswith("run_") else ("", "", ent)
         run = int(prefix[4:]) if prefix else 0
-        topic = {"solver/config": "/solver/config", "solver/iterate": "/solver/iterate",
+        topic = {"solver/config": "/solver/config", "convergence": "/solver/iterate",
                  "solver/final": "/solver/final", "log": "/log"}.get(rest)
         if topic is None:
             continue
         rb = ch.to_record_batch()
         names = rb.schema.names
+        if topic != "/log" and "json" not in names:  # the static series names of "convergence"
+            continue
         it = rb.column(names.index("iteration")).to_pylist() if "iteration" in names else [None] * rb.num_rows
         if topic == "/log":
             texts = rb.column(names.index("TextLog:text")).to_pylist()

@@ -6,28 +6,37 @@ solve ``k >= 1``):
 ==================================  =============  ==========================================
 entity                              timeline       content
 ==================================  =============  ==========================================
-``P/convergence/log10_residual_norm``  iteration   ``rr.Scalars``: log10 of the residual norm
-``P/convergence/log10_<block>``     iteration      log10 of each block norm, of the step norm
-``P/iterate/<key>``                 iteration      further scalar keys (objective, ...)
+``P/convergence``                   iteration      ``rr.Scalars`` batch: log10 of the residual
+                                                   norm, of each block norm, of the step norm;
+                                                   ``AnyValues(json=...)``: the exact iterate
+                                                   record (read back by ``logging_tools.replay``)
+``P/iterate``                       iteration      ``rr.Scalars`` batch: residual and step norm,
+                                                   further numeric keys (objective, ...)
 ``P/trajectory/<name>/iter_<k>``    range          dense state ``name`` of iterate ``k``
+                                                   (``iterate_trajectories=True`` only)
 ``P/trajectory/<name>/final``       range          the final trajectory (``rr.Scalars``)
 ``P/log``                           iteration      ``rr.TextLog`` of ``sink.log`` calls
 ``P/metadata``                      static         ``rr.TextDocument``: problem, options, model
-``P/solver/config|iterate|final``   static / it.   ``rr.AnyValues(json=...)``: the exact
-                                                   records, read back by ``logging_tools.replay``
+``P/solver/config``, ``P/solver/final``  static  ``rr.AnyValues(json=...)``: the exact
+                                                   start and finish records
 ==================================  =============  ==========================================
 
 ``name`` is a state name from ``info["state_names"]`` (``h_m``, ``gamma_rad``, ...)
 or a further named ``(K,)`` array of the trajectory (``Mach``, ``alpha_deg``,
 ``throttle``).  The ``range`` timeline is an integer sequence in metres (when
 ``x_name`` ends in ``_m``; ``_s`` gives a duration timeline; otherwise the
-sample index).  A default blueprint (convergence, trajectory grid, log,
-metadata) is sent at every start and whenever new series appear.
+sample index).  The series of the two batched plots (named by a static
+``rr.SeriesLines``) are fixed at the first iterate of a run: blocks or keys
+that appear later are kept in the JSON record only.  A default blueprint
+(convergence, trajectory grid, log, metadata; the runs of a file overlaid in
+the same views) is sent when the file is closed, once every series is known (a
+killed writer leaves none: the viewer then lays the recording out by itself).
 """
 from __future__ import annotations
 
 import json
 import math
+import time
 import uuid
 
 import numpy as np
@@ -67,11 +76,15 @@ def x_timeline(x_name: str) -> tuple[str, str]:
     return x_name or "x", "index"
 
 
-def _log10(v) -> float:
+def _float(v) -> float:
     try:
-        v = float(v)
+        return float(v)
     except (TypeError, ValueError):
         return math.nan
+
+
+def _log10(v) -> float:
+    v = _float(v)
     return math.log10(v) if v > 0 and math.isfinite(v) else math.nan
 
 
@@ -87,19 +100,26 @@ class RerunSink(FileSink):
     close_on_finish : bool
         Finish the recording when the solver calls ``finish``.
     iterate_trajectories : bool
-        Log the dense trajectory of every iterate (``trajectory/<name>/iter_<k>``).
-    flush_every : int
-        Ask the recording to flush every this many iterates (non-blocking);
-        ``close`` always flushes and waits.
+        Also log the states of every iterate (``trajectory/<name>/iter_<k>``);
+        off by default: one ``send_columns`` per state and iterate is the
+        costliest part of the recording (``runs/bench_logging.py``).  The MCAP
+        file keeps every iterate's states either way.
+    flush_interval_s : float
+        Ask the recording to flush (non-blocking) at an iterate when this many
+        seconds have passed since the last flush; 0 flushes at every iterate.
+        A flush costs about 0.5 ms, as much as the rest of an iterate, hence the
+        interval; rerun's own batcher writes in the background meanwhile.
+        ``finish`` and ``close`` always flush, ``close`` waits until written.
     """
 
     format = "rrd"
 
     def __init__(self, path, *, name: str = "solve", close_on_finish: bool = True,
-                 iterate_trajectories: bool = True, flush_every: int = 1):
+                 iterate_trajectories: bool = False, flush_interval_s: float = 1.0):
         super().__init__(path, name=name, close_on_finish=close_on_finish)
         self.iterate_trajectories = bool(iterate_trajectories)
-        self.flush_every = max(int(flush_every), 1)
+        self.flush_interval_s = max(float(flush_interval_s), 0.0)
+        self._flushed = time.monotonic()
         self._rec = rr.RecordingStream(self.name, recording_id=uuid.uuid4(), send_properties=True)
         self._rec.save(str(self.path))
         self._rec.send_recording_name(self.name)
@@ -139,16 +159,11 @@ class RerunSink(FileSink):
         for name, x, v in self._series(states):
             if name not in run["names"]:
                 run["names"].append(name)
-                run["dirty"] = True
             ent = f"{self._p}trajectory/{rr.escape_entity_path_part(name)}/{leaf}"
             self._rec.send_columns(ent, indexes=[self._index(x)], columns=rr.Scalars.columns(scalars=v))
 
     def _send_blueprint(self) -> None:
-        tabs = [_run_layout(r, self.info["x_name"]) for r in self._runs]
-        root = tabs[0] if len(tabs) == 1 else rrb.Tabs(*tabs, name="runs")
-        self._rec.send_blueprint(rrb.Blueprint(root, rrb.TimePanel(timeline="iteration"),
-                                               collapse_panels=False))
-        self._runs[-1]["dirty"] = False
+        self._rec.send_blueprint(_layout_blueprint(self._runs))
 
     # -- FileSink hooks -------------------------------------------------------------------
     def _start(self, info):
@@ -162,29 +177,42 @@ class RerunSink(FileSink):
         self._rec.log(f"{p}metadata", rr.TextDocument(_markdown(self.label, encoding.to_jsonable(shown)),
                                                       media_type=rr.MediaType.MARKDOWN), static=True)
         self._runs.append({"prefix": p, "label": self.label, "names": list(info["state_names"]),
-                           "dirty": True})
-        self._send_blueprint()
+                           "x_name": info["x_name"]})
+
+    def _layout(self, record, scalars) -> dict:
+        """Fix the series of the two batched plots at the first iterate of a run (names logged once)."""
+        run = self._runs[-1]
+        if run.get("series") is None:
+            blocks = [str(b) for b in (record.get("residual_norms") or {})]
+            extras = [k for k, v in scalars.items() if k not in _ITERATE_KEYS
+                      and isinstance(v, (int, float, np.number)) and not isinstance(v, bool)]
+            run["series"] = {"blocks": blocks, "extras": extras}
+            p = self._p
+            tag = f"[{self.run}] " if self.run else ""
+            self._rec.log(f"{p}convergence", rr.SeriesLines(
+                names=[f"{tag}log10 {n}" for n in ("residual_norm", *blocks, "step_norm")]), static=True)
+            self._rec.log(f"{p}iterate", rr.SeriesLines(
+                names=[f"{tag}{n}" for n in ("residual_norm", "step_norm", *extras)]), static=True)
+        return run["series"]
 
     def _iterate(self, record):
         scalars, states = split_record(record)
         rec, p = self._rec, self._p
+        lay = self._layout(record, scalars)
+        norms = record.get("residual_norms") or {}
         rec.set_time("iteration", sequence=int(record["iteration"]))
-        rec.log(f"{p}solver/iterate", rr.AnyValues(json=encoding.dumps({**scalars, "run": self.run})))
-        rec.log(f"{p}convergence/log10_residual_norm", rr.Scalars(_log10(record["residual_norm"])))
-        for block, v in (record.get("residual_norms") or {}).items():
-            rec.log(f"{p}convergence/log10_{rr.escape_entity_path_part(str(block))}", rr.Scalars(_log10(v)))
-        if record.get("step_norm") is not None:
-            rec.log(f"{p}convergence/log10_step_norm", rr.Scalars(_log10(record["step_norm"])))
-        for k, v in scalars.items():
-            if k not in _ITERATE_KEYS and isinstance(v, (int, float, np.number)) and not isinstance(v, bool):
-                rec.log(f"{p}iterate/{rr.escape_entity_path_part(k)}", rr.Scalars(float(v)))
+        rec.log(f"{p}convergence", rr.Scalars(  # with the exact record, in one call
+            [_log10(v) for v in (record["residual_norm"], *[norms.get(b) for b in lay["blocks"]],
+                                 record.get("step_norm"))]),
+                rr.AnyValues(json=encoding.dumps({**scalars, "run": self.run})))
+        rec.log(f"{p}iterate", rr.Scalars(
+            [_float(v) for v in (record["residual_norm"], record.get("step_norm"),
+                                 *[scalars.get(k) for k in lay["extras"]])]))
         traj = states.get("trajectory") or states.get("nodes")
         if traj is not None and self.iterate_trajectories:
             self._log_states(traj, f"iter_{int(record['iteration']):04d}")
-            if self._runs[-1]["dirty"]:
-                self._send_blueprint()
-        if (self.n_iterates + 1) % self.flush_every == 0:
-            rec.flush(timeout_sec=0.0)
+        if time.monotonic() - self._flushed >= self.flush_interval_s:
+            self._flush()
 
     def _log(self, level, text):
         self._rec.log(f"{self._p}log", rr.TextLog(text, level=_LEVELS.get(level.lower(), level.upper())))
@@ -196,12 +224,17 @@ class RerunSink(FileSink):
                       rr.AnyValues(json=encoding.dumps({**scalars, **states, "run": self.run})), static=True)
         if "trajectory" in states:
             self._log_states(states["trajectory"], "final")
-        if self._runs and self._runs[-1]["dirty"]:
-            self._send_blueprint()
+        if time.monotonic() - self._flushed >= self.flush_interval_s:
+            self._flush()
+
+    def _flush(self) -> None:
         self._rec.flush(timeout_sec=0.0)
+        self._flushed = time.monotonic()
 
     def _close(self):
         try:
+            if self._runs:  # one blueprint per file, once every series is known
+                self._send_blueprint()
             self._rec.flush()
         finally:
             self._rec.disconnect()
@@ -214,18 +247,33 @@ def _markdown(title: str, data) -> str:
     return f"# {title}\n\n```json\n{json.dumps(data, indent=2, default=str)}\n```\n"
 
 
-def _run_layout(run: dict, x_name: str):
-    """The blueprint of one run: convergence + log, trajectory grid, metadata."""
-    p = "/" + run["prefix"]
-    tl = x_timeline(x_name)[0]
-    views = [rrb.TimeSeriesView(origin=f"{p}trajectory/{rr.escape_entity_path_part(n)}",
-                                name=f"{LABELS.get(n, n)} vs {tl}") for n in run["names"]]
+def _layout_blueprint(runs: list[dict]):
+    """The default blueprint: one set of views whatever the number of runs.
+
+    Convergence (log10 norms, raw values, log), a grid with one view per state
+    or named array (every run's final trajectory, and its iterates if logged),
+    and the metadata of the last run.  Runs after the first are overlaid, their
+    entities being ``/run_<k>/...``.
+    """
+    prefixes = ["/" + r["prefix"] for r in runs]
+    tl = x_timeline(runs[0]["x_name"])[0]
+    names: list[str] = []
+    for r in runs:
+        names += [n for n in r["names"] if n not in names]
+
+    def each(leaf):
+        return [f"{p}{leaf}" for p in prefixes]
+
+    views = [rrb.TimeSeriesView(contents=[f"{p}trajectory/{rr.escape_entity_path_part(n)}/**"
+                                          for p, r in zip(prefixes, runs) if n in r["names"]],
+                                name=f"{LABELS.get(n, n)} vs {tl}") for n in names]
     convergence = rrb.Vertical(
-        rrb.TimeSeriesView(origin=f"{p}convergence", name="log10 residual norms vs iteration"),
-        rrb.TextLogView(origin=f"{p}log", name="log"),
-        row_shares=[3, 1], name="Convergence (timeline: iteration)")
+        rrb.TimeSeriesView(contents=each("convergence"), name="log10 residual norms vs iteration"),
+        rrb.Horizontal(rrb.TimeSeriesView(contents=each("iterate"), name="values vs iteration"),
+                       rrb.TextLogView(contents=each("log"), name="log")),
+        row_shares=[3, 2], name="Convergence (timeline: iteration)")
     tabs = [convergence]
     if views:
         tabs.append(rrb.Grid(*views, name=f"Trajectory (timeline: {tl})"))
-    tabs.append(rrb.TextDocumentView(origin=f"{p}metadata", name="Metadata"))
-    return rrb.Tabs(*tabs, name=run["label"])
+    tabs.append(rrb.TextDocumentView(origin=f"{prefixes[-1]}metadata", name=f"Metadata ({runs[-1]['label']})"))
+    return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(timeline="iteration"), collapse_panels=False)

@@ -119,7 +119,8 @@ def _reason(exc_type, exc) -> str:
 
 @contextlib.contextmanager
 def open_sinks(mcap=None, rrd=None, name: str = "solve", extra_sinks: Sequence[Sink] = (),
-               *, iterate_trajectories: bool = True, handle_signals: bool = True) -> Iterator[Sink]:
+               *, mcap_iterates: bool = True, rrd_iterates: bool = False,
+               handle_signals: bool = True) -> Iterator[Sink]:
     """Open the requested telemetry files; yield one sink; finish the files on every path.
 
     Parameters
@@ -131,8 +132,10 @@ def open_sinks(mcap=None, rrd=None, name: str = "solve", extra_sinks: Sequence[S
         Name of the writer (rerun application id, ``foxglove.Log`` name).
     extra_sinks : sequence of Sink
         Further sinks fed the same events (not closed by this function).
-    iterate_trajectories : bool
-        Log the states of every iterate, not only the final ones.
+    mcap_iterates, rrd_iterates : bool
+        Log the states of every iterate (not only the final trajectory) to the
+        MCAP file (default yes: cheap) and to the rerun recording (default no:
+        about 0.2 ms per state and iterate).
     handle_signals : bool
         While the block runs (main thread only), SIGINT raises ``KeyboardInterrupt``
         and SIGTERM raises :class:`logging_tools.Terminated` (exit code 143), never
@@ -154,7 +157,8 @@ def open_sinks(mcap=None, rrd=None, name: str = "solve", extra_sinks: Sequence[S
     file_sinks = []
     try:
         for kind, p in files.items():
-            file_sinks.append(_make(kind, p, name, iterate_trajectories=iterate_trajectories))
+            iterates = mcap_iterates if kind == "mcap" else rrd_iterates
+            file_sinks.append(_make(kind, p, name, iterate_trajectories=iterates))
     except BaseException:
         for s in file_sinks:
             s.close("could not open all telemetry files")

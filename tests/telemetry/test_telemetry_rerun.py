@@ -19,9 +19,12 @@ def _chunks(path):
     return by_entity
 
 
-def _column(chunks, name):
+def _column(chunks, name, static=False):
+    """The values of column ``name`` over the (non-)static chunks of an entity."""
     out = []
     for ch in chunks:
+        if ch.is_static != static:
+            continue
         rb = ch.to_record_batch()
         out += rb.column(rb.schema.names.index(name)).to_pylist()
     return out
@@ -45,16 +48,22 @@ def test_round_trip_through_rrd_reader(logged):
         assert np.array_equal(rng[order], np.rint(x).astype(np.int64))
         assert all(ch.timeline_names == ["range"] for ch in chunks[ent])
     assert "/trajectory/energy/final" in chunks  # a further named array of the trajectory
-    # residual norms against the iteration timeline
+    # residual norms against the iteration timeline: one batch per iterate, series named once
     rec = load_mcap(logged[1])
-    conv = chunks["/convergence/log10_residual_norm"]
-    its = _column(conv, "iteration")
-    vals = [v[0] for v in _column(conv, "Scalars:scalars")]
+    conv = chunks["/convergence"]
+    its = np.array(_column(conv, "iteration"))
+    vals = np.array(_column(conv, "Scalars:scalars"))  # (N, 1 + blocks + 1)
     assert sorted(its) == [r["iteration"] for r in rec.records]
-    assert np.allclose(np.array(vals)[np.argsort(its)], np.log10(rec.iterations["residual_norm"]))
-    assert "/convergence/log10_continuity" in chunks and "/convergence/log10_step_norm" in chunks
-    # iterate trajectories and the text log
-    assert any(e.startswith(f"/trajectory/{NAMES[0]}/iter_") for e in chunks)
+    vals = vals[np.argsort(its)]
+    assert np.allclose(vals[:, 0], np.log10(rec.iterations["residual_norm"]))
+    assert np.allclose(vals[:, 1], np.log10(rec.iterations["residual_norms"]["continuity"]), equal_nan=True)
+    assert np.isnan(vals[0, -1]) and np.allclose(vals[1:, -1], np.log10(rec.iterations["step_norm"][1:]))
+    names = _column(conv, "SeriesLines:names", static=True)
+    assert names == [["log10 residual_norm", "log10 continuity", "log10 boundary", "log10 step_norm"]]
+    raw = np.array(_column(chunks["/iterate"], "Scalars:scalars"))
+    assert raw.shape == (len(rec.records), 2)  # residual and step norm (the demo has no extras)
+    # by default no per-iterate trajectories in the recording (the MCAP file has them)
+    assert not any("/iter_" in e for e in chunks)
     texts = [t[0] for t in _column(chunks["/log"], "TextLog:text")]
     assert res["message"] in texts
     assert "/metadata" in chunks and "/solver/config" in chunks
@@ -83,14 +92,17 @@ def test_replay_of_both_files_agrees(logged):
     assert a.metadata["package"]["version"] == b.metadata["package"]["version"]
 
 
-def test_direct_sink_and_timelines(tmp_path, rerun_cli):
+def test_direct_sink_iterate_trajectories_and_timelines(tmp_path, rerun_cli):
     path = tmp_path / "direct.rrd"
-    sink = RerunSink(path, iterate_trajectories=False, flush_every=3)
+    sink = RerunSink(path, iterate_trajectories=True, flush_interval_s=0.0)
     res = solve_demo(sink, max_iter=2)  # not converged: status 1
     assert sink.closed and res["status"] == 1
     assert rerun_cli("rrd", "verify", path).returncode == 0
     chunks = _chunks(path)
-    assert not any("/iter_" in e for e in chunks)
+    iters = sorted(e for e in chunks if e.startswith("/trajectory/y0/iter_"))
+    assert iters == ["/trajectory/y0/iter_0000", "/trajectory/y0/iter_0001"]
+    vals = np.array([v[0] for v in _column(chunks[iters[1]], "Scalars:scalars")])
+    assert vals.size == 501
     got = load_rrd(path)
     assert got.final["status"] == 1 and got.final["success"] is False
     assert x_timeline("range_m") == ("range", "metres")
