@@ -18,9 +18,34 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["UserModel", "BoundaryConditions", "FD_STEP"]
+__all__ = ["UserModel", "BoundaryConditions", "FD_STEP", "UserFunctionError"]
 
 FD_STEP = np.finfo(float).eps ** (1.0 / 3.0)
+
+
+class UserFunctionError(Exception):
+    """An exception raised inside the user's fun, fun_jac, bc or bc_jac (``.original``)."""
+
+    def __init__(self, name, original):
+        super().__init__(f"{name}: {type(original).__name__}: {original}")
+        self.name, self.original = name, original
+
+
+def _user_call(name, fn, *args):
+    """Call a user function; its exceptions become :class:`UserFunctionError`."""
+    try:
+        return fn(*args)
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except Exception as exc:  # noqa: BLE001 - reported as a solver outcome
+        raise UserFunctionError(name, exc) from exc
+
+
+def _args(multiarc, k, a, b, p, extra):
+    """Positional arguments in scipy's convention: (a, b), (a, b, p) or (a, b, p, extra)."""
+    if multiarc:
+        return (a, b, p, extra)
+    return (a, b, p) if k else (a, b)
 
 
 class UserModel:
@@ -52,13 +77,7 @@ class UserModel:
     def _call(self, x, y, p, arc):
         self.ncalls += 1
         self.ncols += x.shape[0]
-        if self.multiarc:
-            out = self.fun(x, y, p, arc)
-        elif self.k:
-            out = self.fun(x, y, p)
-        else:
-            out = self.fun(x, y)
-        return np.asarray(out, dtype=float)
+        return np.asarray(_user_call("fun", self.fun, *_args(self.multiarc, self.k, x, y, p, arc)), dtype=float)
 
     def f(self, x, y, p, arc):
         """Right-hand side, (n, M)."""
@@ -69,12 +88,7 @@ class UserModel:
         if self.fun_jac is not None:
             f = self._call(x, y, p, arc)
             self.njac += 1
-            if self.multiarc:
-                out = self.fun_jac(x, y, p, arc)
-            elif self.k:
-                out = self.fun_jac(x, y, p)
-            else:
-                out = self.fun_jac(x, y)
+            out = _user_call("fun_jac", self.fun_jac, *_args(self.multiarc, self.k, x, y, p, arc))
             if self.k:
                 dfdy, dfdp = out
                 dfdp = np.moveaxis(np.asarray(dfdp, float), 2, 0)
@@ -132,24 +146,14 @@ class BoundaryConditions:
 
     def __call__(self, ya, yb, p, ys):
         self.ncalls += 1
-        if self.multiarc:
-            out = self.bc(ya, yb, p, ys)
-        elif self.k:
-            out = self.bc(ya, yb, p)
-        else:
-            out = self.bc(ya, yb)
+        out = _user_call("bc", self.bc, *_args(self.multiarc, self.k, ya, yb, p, ys))
         return np.asarray(out, dtype=float).reshape(-1)
 
     def jac(self, ya, yb, p, ys, r0=None):
         """Derivatives (dya, dyb, dys, dp) of the residual vector."""
         n, k, ns = self.n, self.k, self.ns
         if self.bc_jac is not None:
-            if self.multiarc:
-                out = self.bc_jac(ya, yb, p, ys)
-            elif k:
-                out = self.bc_jac(ya, yb, p)
-            else:
-                out = self.bc_jac(ya, yb)
+            out = _user_call("bc_jac", self.bc_jac, *_args(self.multiarc, k, ya, yb, p, ys))
             out = [np.asarray(o, dtype=float) for o in out]
             r = out[0].shape[0]
             dya, dyb = out[0], out[1]

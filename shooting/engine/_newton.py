@@ -18,8 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
-from scipy.linalg import lapack
+import scipy.sparse as sp
+import scipy.sparse.linalg as spl
 
 __all__ = ["NewtonOptions", "newton", "Outcome", "failure_status", "is_converged", "LinearSolver"]
 
@@ -34,8 +34,14 @@ class NewtonOptions:
     refine: bool = True
     lam_min: float = 1e-4
     theta_reuse: float = 0.25
+    xtol: float = 1e-12
+    residual_growth: float = 2.0
+    lam_switch: float = 0.05
     lm_tries: int = 6
     max_refinements: int = 12
+    steps_per_segment: float | None = 1.0
+    placement_rtol: float = 1e-6
+    placement_safety: float = 0.8
 
 
 @dataclass
@@ -49,26 +55,39 @@ class Outcome:
 
 
 class LinearSolver:
-    """LU of the dense shooting Jacobian with a condition estimate; lstsq when singular."""
+    """Sparse LU (SuperLU) of the shooting Jacobian with a 1-norm condition estimate.
 
-    RCOND_MIN = 1e-14
+    Singular matrices get minimum-norm least-squares solutions (LSQR) instead.
+    A matrix counts as singular when ``rcond < rcond_min``; the solver passes
+    ``10 rtol``: a Jacobian from an integration accurate to ``rtol`` cannot
+    tell a smaller reciprocal condition number from zero.
+    """
 
-    def __init__(self, J):
-        self.J = J
+    def __init__(self, J, rcond_min=1e-14):
+        self.J = sp.csc_matrix(J)
         self.singular = False
+        self.rcond = 0.0
         try:
-            self.lu = sla.lu_factor(J, check_finite=False)
-            anorm = np.abs(J).sum(axis=0).max()
-            rcond, _ = lapack.dgecon(self.lu[0], anorm, norm="1")
-            self.rcond = float(rcond)
-            self.singular = not (self.rcond > self.RCOND_MIN)
-        except (ValueError, np.linalg.LinAlgError):
-            self.lu, self.rcond, self.singular = None, 0.0, True
+            self.lu = spl.splu(self.J)
+        except RuntimeError:  # "Factor is exactly singular"
+            self.lu, self.singular = None, True
+            return
+        N = self.J.shape[0]
+        inv = spl.LinearOperator((N, N), matvec=self.lu.solve, rmatvec=lambda v: self.lu.solve(v, trans="T"),
+                                 dtype=float)
+        try:
+            with np.errstate(all="ignore"):
+                inv_norm = spl.onenormest(inv) if N > 4 else np.abs(np.linalg.inv(self.J.toarray())).sum(0).max()
+            anorm = abs(self.J).sum(axis=0).max()
+            self.rcond = float(1.0 / (anorm * inv_norm)) if np.isfinite(inv_norm) and inv_norm > 0 else 0.0
+        except (ValueError, np.linalg.LinAlgError, RuntimeError):
+            self.rcond = 0.0
+        self.singular = not (self.rcond > rcond_min)
 
     def solve(self, rhs):
         if self.singular:
-            return np.linalg.lstsq(self.J, rhs, rcond=None)[0]
-        return sla.lu_solve(self.lu, rhs, check_finite=False)
+            return spl.lsqr(self.J, rhs, atol=1e-15, btol=1e-15, iter_lim=10 * self.J.shape[0])[0]
+        return self.lu.solve(rhs)
 
 
 def is_converged(sh, ev, tol, bc_tol):
@@ -86,7 +105,7 @@ def failure_status(ev):
     """Status code and detail for a failed evaluation."""
     seg = "" if ev.failed_segment is None else f"segment {ev.failed_segment}"
     if ev.failure == "exception":
-        return 6, f"{type(ev.exception).__name__}: {ev.exception}"
+        return 6, str(ev.exception)
     if ev.failure == "nonfinite":
         return 5, seg or "boundary conditions or Jacobian"
     kind = {"underflow": "step size underflow", "max_steps": "too many steps"}[ev.failure]
@@ -95,18 +114,6 @@ def failure_status(ev):
 
 def _wnorm(v, w):
     return float(np.sqrt(np.mean((v * w) ** 2))) if v.size else 0.0
-
-
-def _lm_step(J, F, mu):
-    """Levenberg-Marquardt step ``-(J^T J + mu D)^{-1} J^T F`` with ``D = diag(J^T J)`` (+ floor)."""
-    JTJ = J.T @ J
-    d = np.diag(JTJ).copy()
-    d = np.maximum(d, 1e-12 * max(d.max(), 1.0))
-    A = JTJ + mu * np.diag(d)
-    try:
-        return -sla.solve(A, J.T @ F, assume_a="pos", check_finite=False)
-    except (ValueError, np.linalg.LinAlgError):
-        return -np.linalg.lstsq(A, J.T @ F, rcond=None)[0]
 
 
 def newton(sh, z0, opts: NewtonOptions, evaluate, limiter=None, log=None):
@@ -129,126 +136,257 @@ def newton(sh, z0, opts: NewtonOptions, evaluate, limiter=None, log=None):
     -------
     Outcome
     """
-    log = log or (lambda level, text: None)
-    limiter = limiter or (lambda sh_, z_, dz_, lam_: lam_)
-    refinements = 0
-    z = z0
-    ev = evaluate(sh, z, True)
-    # -- make the initial guess integrable and well conditioned --------------
-    while True:
-        if not ev.ok:
-            if ev.failure == "exception" or not opts.refine or ev.failed_segment is None \
-                    or refinements >= opts.max_refinements:
-                st, det = failure_status(ev)
-                return Outcome(st, "at the initial guess: " + det, z, ev, sh, 0)
-            segs = [ev.failed_segment]
-        else:
-            segs = _long_segments(ev, opts)
-            if not segs:
-                break
-        if sh.m + len(segs) > opts.max_nodes or refinements >= opts.max_refinements:
-            if ev.ok:
-                break
-            st, det = failure_status(ev)
-            return Outcome(st, "at the initial guess: " + det, z, ev, sh, 0)
-        log("info", f"initial guess: splitting {len(segs)} segment(s)")
-        sh, z = sh.split(z, segs)
-        refinements += 1
-        ev = evaluate(sh, z, True)
+    return _Newton(sh, opts, evaluate, limiter, log).run(z0)
 
-    niter = 0
-    lin = None
-    fresh = False
-    lam_next = 1.0
-    theta = 1.0
-    while True:
-        if is_converged(sh, ev, opts.tol, opts.bc_tol):
-            return Outcome(0, "", z, ev, sh, niter)
-        if niter >= opts.max_iter:
-            return Outcome(1, f"{niter} iterations", z, ev, sh, niter)
-        if ev.J is not None:
-            if opts.refine and refinements < opts.max_refinements:
-                segs = _long_segments(ev, opts)
-                if segs and sh.m + len(segs) <= opts.max_nodes:
-                    log("info", f"splitting {len(segs)} ill-conditioned segment(s)")
-                    sh, z = sh.split(z, segs)
-                    refinements += 1
-                    ev = evaluate(sh, z, True)
-                    continue
-            lin = LinearSolver(ev.J)
-            fresh = True
-        niter += 1
-        w = 1.0 / (1.0 + np.abs(z))
-        dz = -lin.solve(ev.F)
-        ndz = _wnorm(dz, w)
-        nF = float(np.linalg.norm(ev.F))
-        if not np.all(np.isfinite(dz)):
-            return Outcome(2, "non-finite Newton step", z, ev, sh, niter)
-        lam = lam_next if fresh else 1.0
-        lam = limiter(sh, z, dz, lam)
-        accepted = False
-        while lam >= opts.lam_min:
-            zt = z + lam * dz
-            evt = evaluate(sh, zt, False)
-            if not evt.ok:
-                lam *= 0.25
-                continue
-            dzb = -lin.solve(evt.F)
-            theta = _wnorm(dzb, w) / ndz if ndz > 0 else 0.0
-            nFt = float(np.linalg.norm(evt.F))
-            if theta <= 1.0 - lam / 4.0 or nFt <= (1.0 - lam / 4.0) * nF:
-                accepted = True
-                break
-            if not fresh:
-                break
-            pred = lam * lam * ndz / (2.0 * max(_wnorm(dzb - (1.0 - lam) * dz, w), 1e-300))
-            lam = max(0.1 * lam, min(0.5 * lam, pred))
-        if accepted:
-            z, ev = zt, evt
-            if lam == 1.0 and theta < opts.theta_reuse and not lin.singular:
-                fresh = False  # keep the Jacobian: simplified Newton step next
-                lam_next = 1.0
+
+class _Newton:
+    """State of one globalized Newton solve (see the module docstring)."""
+
+    def __init__(self, sh, opts, evaluate, limiter, log):
+        self.sh, self.opts, self._evaluate = sh, opts, evaluate
+        self.limiter = limiter or (lambda sh_, z_, dz_, lam_: lam_)
+        self.log = log or (lambda level, text: None)
+        self.refinements = 0
+        self.niter = 0
+        self.max_placed = opts.max_nodes
+
+    # -- helpers -------------------------------------------------------------
+    def evaluate(self, z, jac, trial=False):
+        """Evaluate; trial evaluations may not take many more steps than the last good one."""
+        sh = self.sh
+        sh.step_cap = self.step_cap if trial else None
+        ev = self._evaluate(sh, z, jac)
+        sh.step_cap = None
+        if ev.ok and ev.n_steps is not None and ev.n_steps.size:
+            self.step_cap = max(64, 8 * int(ev.n_steps.max()))
+        return ev
+
+    def out(self, status, detail, z, ev):
+        return Outcome(status, detail, z, ev, self.sh, self.niter)
+
+    def fail(self, ev, z, prefix=""):
+        st, det = failure_status(ev)
+        return self.out(st, prefix + det, z, ev)
+
+    def split(self, z, segs, why):
+        self.log("info", f"{why}: splitting {len(segs)} segment(s), {self.sh.m} -> {self.sh.m + len(segs)} nodes")
+        self.sh, z = self.sh.split(z, segs)
+        self.refinements += 1
+        return z
+
+    def can_split(self, count):
+        return (self.opts.refine and self.refinements < self.opts.max_refinements
+                and self.sh.m + count <= self.opts.max_nodes)
+
+    # -- phases --------------------------------------------------------------
+    def start(self, z):
+        """Node placement, then an integrable, well-conditioned initial evaluation with J."""
+        opts = self.opts
+        self.step_cap = None
+        if opts.refine and opts.steps_per_segment:
+            sh = self.sh
+            rl = max(sh.rtol, opts.placement_rtol)
+            probe = sh.loosened(rl, sh.atol * rl / sh.rtol)
+            probe.warm = np.ones(sh.m - 1)
+            ev = self._evaluate(probe, z, False)
+            if ev.ok:
+                placed = probe.place_nodes(ev, opts.steps_per_segment, opts.placement_safety,
+                                           rtol_target=sh.rtol)
+                if placed is not None and placed[0].m <= opts.max_nodes:
+                    placed[0].rtol, placed[0].atol = sh.rtol, sh.atol
+                    self.log("info", f"node placement: {sh.m} -> {placed[0].m} nodes")
+                    self.sh, z = placed
+                    ev = self._evaluate(self.sh, z, False)
+                    z = self.stragglers(z, ev)
+        self.max_placed = min(opts.max_nodes, 4 * self.sh.m)
+        ev = self._evaluate(self.sh, z, True)
+        while True:
+            if not ev.ok:
+                if ev.failure == "exception" or ev.failed_segment is None or not self.can_split(1):
+                    return z, self.fail(ev, z, "at the initial guess: ")
+                segs = [ev.failed_segment]
+                why = "initial guess not integrable"
             else:
-                lam_next = min(1.0, 4.0 * lam) if lam < 1.0 else 1.0
-                ev = evaluate(sh, z, True)
-                if not ev.ok:
-                    st, det = failure_status(ev)
-                    return Outcome(st, det, z, ev, sh, niter)
-            continue
-        if not fresh:
-            niter -= 1  # the stale Jacobian failed: refresh it and redo this iteration
-            ev = evaluate(sh, z, True)
-            if not ev.ok:
-                st, det = failure_status(ev)
-                return Outcome(st, det, z, ev, sh, niter)
-            continue
-        # -- damping failed with a fresh Jacobian: least squares, then more nodes ----
-        log("info", f"iteration {niter}: damped Newton failed, trying least-squares steps")
-        zt, evt = _lm_fallback(sh, z, ev, opts, evaluate, limiter)
-        if evt is not None:
-            z = zt
-            lam_next = 0.25
-            ev = evaluate(sh, z, True)
-            if not ev.ok:
-                st, det = failure_status(ev)
-                return Outcome(st, det, z, ev, sh, niter)
-            continue
-        if lin.singular:
-            return Outcome(2, f"reciprocal condition number {lin.rcond:.1e}", z, ev, sh, niter)
-        if not opts.refine or refinements >= opts.max_refinements:
-            return Outcome(3, f"residual norm {nF:.3e} after {niter} iterations", z, ev, sh, niter)
-        segs = _worst_segments(sh, ev)
-        if sh.m + len(segs) > opts.max_nodes:
-            return Outcome(7, f"{sh.m} nodes, {len(segs)} more needed, max_nodes={opts.max_nodes}",
-                           z, ev, sh, niter)
-        log("info", f"iteration {niter}: inserting {len(segs)} node(s)")
-        sh, z = sh.split(z, segs)
-        refinements += 1
+                segs = _long_segments(ev, opts)
+                if not segs or not self.can_split(len(segs)):
+                    return z, ev
+                why = "ill-conditioned segments"
+            z = self.split(z, segs, why)
+            ev = self._evaluate(self.sh, z, True)
+
+    def stragglers(self, z, ev):
+        """Split segments that need more integrator steps than the others (lockstep balance)."""
+        opts = self.opts
+        if not (opts.refine and opts.steps_per_segment and ev.ok):
+            return z
+        out = self.sh.split_at_steps(ev, opts.steps_per_segment)
+        if out is None or out[0].m > self.max_placed:
+            return z
+        self.log("info", f"splitting segments at integrator steps: {self.sh.m} -> {out[0].m} nodes")
+        self.sh, z = out
+        return z
+
+    def run(self, z):
+        opts = self.opts
+        z, ev = self.start(z)
+        if isinstance(ev, Outcome):
+            return ev
+        lin = None
+        fresh = False
         lam_next = 1.0
-        ev = evaluate(sh, z, True)
+        radius = None  # trust radius (scaled norm) once damping has failed
+        while True:
+            if is_converged(self.sh, ev, opts.tol, opts.bc_tol):
+                return self.out(0, "", z, ev)
+            if self.niter >= opts.max_iter:
+                return self.out(1, f"{self.niter} iterations", z, ev)
+            if ev.J is not None:
+                segs = _long_segments(ev, opts)
+                if segs and self.can_split(len(segs)):
+                    z = self.split(z, segs, "ill-conditioned segments")
+                    ev = self.evaluate(z, True)
+                    if not ev.ok:
+                        return self.fail(ev, z)
+                    continue
+                lin = LinearSolver(ev.J, max(1e-14, 10.0 * self.sh.rtol))
+                fresh = True
+            self.niter += 1
+            w = 1.0 / (1.0 + np.abs(z))
+            dz = -lin.solve(ev.F)
+            if not np.all(np.isfinite(dz)):
+                return self.out(2, "non-finite Newton step", z, ev)
+            ndz = _wnorm(dz, w)
+            nF = float(np.linalg.norm(ev.F))
+            if fresh and not lin.singular and np.max(np.abs(dz) * w) <= opts.xtol:
+                evt = self.evaluate(z + dz, False, trial=True)  # negligible correction: take it, stop
+                if evt.ok:
+                    return self.out(0, "", z + dz, evt)
+            if radius is not None and fresh:
+                # -- trust-region (dogleg) mode: the least-squares globalization --------------
+                zt, evt, radius, full = self.dogleg(z, ev, dz, w, radius)
+                if evt is None:
+                    if radius < 1e-6 * np.sqrt(z.size):
+                        res = self.stalled(z, ev, lin, nF)
+                        if isinstance(res, Outcome):
+                            return res
+                        z, ev = res
+                        radius, lam_next = None, 1.0
+                    continue
+                z, ev = zt, evt
+                if full:
+                    radius = None  # the Newton step fits: back to damped Newton
+                    lam_next = 1.0
+                ev = self.evaluate(z, True)
+                if not ev.ok:
+                    return self.fail(ev, z)
+                continue
+            lam = self.limiter(self.sh, z, dz, lam_next if fresh else 1.0)
+            accepted, theta = False, 1.0
+            while lam >= opts.lam_min:
+                zt = z + lam * dz
+                evt = self.evaluate(zt, False, trial=True)
+                if not evt.ok:
+                    lam *= 0.25
+                    continue
+                dzb = -lin.solve(evt.F)
+                theta = _wnorm(dzb, w) / ndz if ndz > 0 else 0.0
+                nFt = float(np.linalg.norm(evt.F))
+                # natural monotonicity (guarded against an exploding residual), or a residual
+                # decrease (guarded against a wild simplified correction)
+                if (theta <= 1.0 - lam / 4.0 and nFt <= opts.residual_growth * nF) or \
+                        (nFt <= (1.0 - lam / 4.0) * nF and theta <= opts.residual_growth):
+                    accepted = True
+                    break
+                if not fresh:
+                    break
+                pred = lam * lam * ndz / (2.0 * max(_wnorm(dzb - (1.0 - lam) * dz, w), 1e-300))
+                lam = max(0.1 * lam, min(0.5 * lam, pred))
+                if lam < opts.lam_switch:
+                    break
+            self.log("debug", f"iteration {self.niter}: lam {lam:.3g}, theta {theta:.3g}, |F| {nF:.3e}, "
+                     f"{'accepted' if accepted else 'rejected'}{'' if fresh else ' (simplified)'}")
+            if accepted:
+                z, ev = zt, evt
+                if lam == 1.0 and theta < opts.theta_reuse and not lin.singular:
+                    fresh = False  # keep the Jacobian: simplified Newton step next
+                    continue
+                lam_next = min(1.0, 4.0 * lam)
+                if lam == 1.0 and theta < 0.5:
+                    z = self.stragglers(z, ev)
+                ev = self.evaluate(z, True)
+                if not ev.ok:
+                    return self.fail(ev, z)
+                continue
+            if not fresh:
+                self.niter -= 1  # the stale Jacobian failed: refresh it and redo this iteration
+                ev = self.evaluate(z, True)
+                if not ev.ok:
+                    return self.fail(ev, z)
+                continue
+            # damping failed with a fresh Jacobian: switch to the trust-region mode
+            self.log("info", f"iteration {self.niter}: damped Newton failed, trust-region steps")
+            radius = max(opts.lam_switch * ndz, 1e-3) * np.sqrt(z.size)
+
+    def dogleg(self, z, ev, dz, w, radius):
+        """One dogleg trust-region trial on ``|F|^2/2`` in the scaled variables ``z w``.
+
+        Returns (z, ev or None, new radius, full) with ``full`` True when the Newton step was taken.
+        """
+        J, F = ev.J, ev.F  # J w.r.t. the scaled variables u = z w is J diag(1/w)
+        un = dz * w
+        g = (J.T @ F) / w
+        Jg = J @ (g / w)
+        nun = float(np.linalg.norm(un))
+        full = nun <= radius
+        if full:
+            us = un
+        else:
+            alpha = float(g @ g) / max(float(Jg @ Jg), 1e-300)
+            uc = -alpha * g
+            nuc = float(np.linalg.norm(uc))
+            if nuc >= radius:
+                us = -radius * g / max(float(np.linalg.norm(g)), 1e-300)
+            else:
+                d = un - uc
+                a, b, c = float(d @ d), 2.0 * float(uc @ d), nuc * nuc - radius * radius
+                t = (-b + np.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a) if a > 0 else 0.0
+                us = uc + t * d
+        step = us / w
+        lam = self.limiter(self.sh, z, step, 1.0)
+        step = lam * step
+        us = step * w
+        nus = float(np.linalg.norm(us))
+        pred = float(F @ F) - float(np.sum((F + J @ step) ** 2))
+        evt = self.evaluate(z + step, False, trial=True)
+        if not evt.ok or pred <= 0:
+            return z, None, 0.25 * min(radius, nus), False
+        actual = float(F @ F) - float(evt.F @ evt.F)
+        rho = actual / pred
+        self.log("debug", f"iteration {self.niter}: trust radius {radius:.3g}, rho {rho:.3g}, "
+                 f"|F| {np.sqrt(F @ F):.3e} -> {np.sqrt(evt.F @ evt.F):.3e}")
+        if rho < 0.25:
+            radius = 0.25 * min(radius, nus)
+        elif rho > 0.75 and nus >= 0.99 * radius:
+            radius = 2.0 * radius
+        if rho <= 1e-4:
+            return z, None, radius, False
+        return z + step, evt, radius, full and lam == 1.0 and rho > 0.5
+
+    def stalled(self, z, ev, lin, nF):
+        """Trust region collapsed: insert nodes where the defects are (-> (z, ev)), or an Outcome."""
+        if lin.singular:
+            return self.out(2, f"reciprocal condition number {lin.rcond:.1e}", z, ev)
+        segs = _worst_segments(self.sh, ev)
+        if not self.can_split(len(segs)):
+            if self.sh.m + len(segs) > self.opts.max_nodes:
+                return self.out(7, f"{self.sh.m} nodes, {len(segs)} more needed, "
+                                f"max_nodes={self.opts.max_nodes}", z, ev)
+            return self.out(3, f"residual norm {nF:.3e} after {self.niter} iterations", z, ev)
+        z = self.split(z, segs, "no progress")
+        ev = self.evaluate(z, True)
         if not ev.ok:
-            st, det = failure_status(ev)
-            return Outcome(st, det, z, ev, sh, niter)
+            return self.fail(ev, z)
+        return z, ev
 
 
 def _long_segments(ev, opts):
@@ -265,19 +403,3 @@ def _worst_segments(sh, ev):
     if d.size == 0:
         return []
     return [int(i) for i in np.flatnonzero(d >= 0.25 * d.max())]
-
-
-def _lm_fallback(sh, z, ev, opts, evaluate, limiter):
-    """A few Levenberg-Marquardt trials; the first that reduces ``|F|`` is returned."""
-    J, F = ev.J, ev.F
-    nF = float(np.linalg.norm(F))
-    mu = 1e-3
-    for _ in range(opts.lm_tries):
-        dz = _lm_step(J, F, mu)
-        lam = limiter(sh, z, dz, 1.0)
-        zt = z + lam * dz
-        evt = evaluate(sh, zt, False)
-        if evt.ok and float(np.linalg.norm(evt.F)) < (1.0 - 1e-4) * nF:
-            return zt, evt
-        mu *= 10.0
-    return z, None

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-__all__ = ["integrate_lockstep", "LockstepResult", "DenseSegments"]
+__all__ = ["integrate_lockstep", "LockstepResult", "DenseSegments", "dense_from_kept"]
 
 _NS = _dop.N_STAGES  # 12 stages; stage 13 is f at the new point (FSAL)
 _A = _dop.A[:_NS, :_NS]
@@ -52,18 +52,18 @@ class LockstepResult:
     failed_segment : int or None
         First segment responsible for ``failure``.
     first_step : (M,) ndarray
-        The step the controller proposed after each segment's first accepted
-        step (a warm start for the next integration of similar data).
+        Each segment's first accepted step, or the controller's larger proposal
+        (a warm start for the next integration of similar data).
     n_steps : (M,) ndarray of int
         Accepted steps per segment.
     n_stages : int
         Right-hand side evaluations (vectorized calls).
-    dense : DenseSegments or None
-        Dense output of the state components, when requested.
-    steps : list of (tau, y) pairs
-        With ``record=True``: the accepted step end points, per lockstep step
-        ``(tau (M,), y (M, n_err))`` with NaN in ``tau`` for segments that did
-        not accept.
+    kept : list of tuples
+        Per lockstep step with accepted segments ``idx``:
+        ``(idx, tau0, dtau, y0, y1, K, factor)`` with the state parts of the 13
+        stages ``K`` (13, len(idx), n_err) and the controller's step factor;
+        enough to build the dense output later (:func:`dense_from_kept`), the
+        telemetry trajectory and a node placement.
     """
 
     z: np.ndarray
@@ -72,8 +72,7 @@ class LockstepResult:
     first_step: np.ndarray | None = None
     n_steps: np.ndarray | None = None
     n_stages: int = 0
-    dense: "DenseSegments | None" = None
-    steps: list = field(default_factory=list)
+    kept: list = field(default_factory=list)
 
 
 class DenseSegments:
@@ -139,26 +138,45 @@ def _error_norm(K, dtau, y_old, y_new, n_err, rtol, atol):
     return err
 
 
-def _dense_coefficients(rhs, K, tau, dtau, z_old, z_new, n_err):
-    """Extra stages and the 7 interpolation coefficients of every segment's step, (7, M, n)."""
-    M = z_old.shape[0]
-    Kx = np.empty((_dop.N_STAGES_EXTENDED, M, K.shape[2]))
+def dense_from_kept(rhs_at, kept, n_err):
+    """Order-7 dense output of all kept steps, with the 3 extra stages evaluated together.
+
+    Parameters
+    ----------
+    rhs_at : callable
+        ``rhs_at(seg, tau, y) -> (K, n_err)``: the state right-hand side (in
+        normalized time) of the segments ``seg`` (K,) at ``tau`` (K,), ``y`` (K, n_err).
+    kept : list
+        ``LockstepResult.kept``.
+    n_err : int
+
+    Returns
+    -------
+    DenseSegments
+    """
+    seg = np.concatenate([k[0] for k in kept])
+    tau = np.concatenate([k[1] for k in kept])
+    h = np.concatenate([k[2] for k in kept])
+    y0 = np.concatenate([k[3] for k in kept])
+    y1 = np.concatenate([k[4] for k in kept])
+    K = np.concatenate([k[5] for k in kept], axis=1)  # (13, S, n)
+    S = seg.size
+    Kx = np.empty((_dop.N_STAGES_EXTENDED, S, n_err))
     Kx[: _NS + 1] = K
+    K2 = Kx.reshape(Kx.shape[0], S * n_err)
     for s, (a, c) in enumerate(zip(_A_EXTRA, _C_EXTRA), start=_NS + 1):
-        dz = np.tensordot(a[:s], Kx[:s], axes=1) * dtau[:, None]
-        Kx[s] = rhs(tau + c * dtau, z_old + dz)
-    Ky = Kx[:, :, :n_err]
-    dy = z_new[:, :n_err] - z_old[:, :n_err]
-    F = np.empty((7, M, n_err))
+        dy = np.dot(a[:s], K2[:s]).reshape(S, n_err) * h[:, None]
+        Kx[s] = rhs_at(seg, tau + c * h, y0 + dy)
+    dy = y1 - y0
+    F = np.empty((7, S, n_err))
     F[0] = dy
-    F[1] = dtau[:, None] * Ky[0] - dy
-    F[2] = 2 * dy - dtau[:, None] * (Ky[_NS] + Ky[0])
-    F[3:] = dtau[None, :, None] * np.tensordot(_D, Ky, axes=1)
-    return F
+    F[1] = h[:, None] * Kx[0] - dy
+    F[2] = 2 * dy - h[:, None] * (Kx[_NS] + Kx[0])
+    F[3:] = h[None, :, None] * np.tensordot(_D, Kx, axes=1)
+    return DenseSegments(seg, tau, h, y0, F)
 
 
-def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps=10000,
-                       dense=False, record=False):
+def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps=10000, keep=True):
     """Integrate ``dZ/dtau = rhs(tau, Z)`` from ``tau = 0`` to 1 for all segments together.
 
     Parameters
@@ -175,10 +193,8 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
         Starting normalized steps (warm start); Hairer's heuristic otherwise.
     max_steps : int
         Maximum number of lockstep steps (accepted or rejected).
-    dense : bool
-        Build :class:`DenseSegments` of the state (3 extra stages a step).
-    record : bool
-        Keep the accepted step end points (for telemetry trajectories).
+    keep : bool
+        Keep the accepted steps' state stages (dense output, trajectories).
 
     Returns
     -------
@@ -202,8 +218,7 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
     done = np.zeros(M, bool)
     first = np.full(M, np.nan)
     n_acc = np.zeros(M, int)
-    dense_parts = []
-    steps = []
+    kept = []
     res = LockstepResult(z)
     for _ in range(max_steps):
         remaining = 1.0 - tau
@@ -224,19 +239,17 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
                               np.clip(_SAFETY * err ** _ORDER_EXP, _MIN_FACTOR, _MAX_FACTOR))
         factor = np.where(accept, factor, np.minimum(factor, 1.0))
         factor = np.where(finite, factor, 0.25)
-        if dense and np.any(accept):
-            F = _dense_coefficients(rhs, K, tau, h, z, z_new, n_err)
-            n_stages += 3
+        if keep and np.any(accept):
             idx = np.flatnonzero(accept)
-            dense_parts.append((idx, tau[idx].copy(), h[idx].copy(), z[idx, :n_err].copy(), F[:, idx]))
-        # warm start: what the controller proposes after a segment's first accepted step
-        first = np.where(accept & np.isnan(first), np.minimum(h * factor, 1.0), first)
+            kept.append((idx, tau[idx], h[idx], z[idx, :n_err], z_new[idx, :n_err], K[:, idx, :n_err],
+                         factor[idx]))
+        # warm start: the first accepted step, or larger if the controller proposes so
+        # (an accepted step is tried again as is: a lockstep rejection costs a round)
+        first = np.where(accept & np.isnan(first), np.maximum(h, np.minimum(h * factor, 1.0)), first)
         n_acc += accept
         tau = np.where(accept, np.where(last, 1.0, tau + h), tau)
         z = np.where(accept[:, None], z_new, z)
         K[0] = np.where(accept[:, None], K[_NS], K[0])
-        if record and np.any(accept):
-            steps.append((np.where(accept, tau, np.nan), z[:, :n_err].copy()))
         done |= accept & last
         if np.all(done):
             break
@@ -253,13 +266,5 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
     res.first_step = np.where(np.isnan(first), dtau, first)
     res.n_steps = n_acc
     res.n_stages = n_stages
-    res.steps = steps
-    if dense and res.failure == OK:
-        res.dense = DenseSegments(
-            np.concatenate([p[0] for p in dense_parts]),
-            np.concatenate([p[1] for p in dense_parts]),
-            np.concatenate([p[2] for p in dense_parts]),
-            np.concatenate([p[3] for p in dense_parts]),
-            np.concatenate([p[4] for p in dense_parts], axis=1),
-        )
+    res.kept = kept
     return res

@@ -27,8 +27,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from . import _rk
+from ._model import UserFunctionError
 
 __all__ = ["Geometry", "Shooting", "Evaluation"]
 
@@ -112,17 +114,22 @@ class Geometry:
         return np.array([int(np.flatnonzero((self.node_arc == j + 1) & (self.node_frac == 0.0))[0])
                          for j in range(self.n_switch)], int)
 
-    def split(self, segs):
-        """Geometry with a node inserted in the middle of each segment in ``segs``."""
-        segs = np.sort(np.asarray(segs, int))
+    def insert(self, segs, taus):
+        """Geometry with new nodes at normalized positions ``taus`` in segments ``segs``.
+
+        ``segs`` (K,) must be sorted, ``taus`` (K,) in (0, 1), increasing within a segment.
+        """
+        segs = np.asarray(segs, int)
+        taus = np.asarray(taus, float)
         q = self.node_arc[segs]
         f0 = self.node_frac[segs]
         f1 = np.where(self.node_arc[segs + 1] == q, self.node_frac[segs + 1], 1.0)
         arc = np.insert(self.node_arc, segs + 1, q)
-        frac = np.insert(self.node_frac, segs + 1, 0.5 * (f0 + f1))
+        frac = np.insert(self.node_frac, segs + 1, f0 + taus * (f1 - f0))
         xf = None
         if self.x_fixed is not None:
-            xf = np.insert(self.x_fixed, segs + 1, 0.5 * (self.x_fixed[segs] + self.x_fixed[segs + 1]))
+            x0, x1 = self.x_fixed[segs], self.x_fixed[segs + 1]
+            xf = np.insert(self.x_fixed, segs + 1, x0 + taus * (x1 - x0))
         return Geometry(self.a, self.b, self.switches, arc, frac, x_fixed=xf)
 
 
@@ -141,7 +148,8 @@ class Evaluation:
     phi: np.ndarray | None = None  # (m-1, n) segment end states
     growth: np.ndarray | None = None  # (m-1,) ||Phi_i||_inf
     n_steps: np.ndarray | None = None
-    steps: list | None = None
+    kept: list | None = None  # the integrator's accepted steps (state stages)
+    x: np.ndarray | None = None  # node positions
 
     @property
     def ok(self):
@@ -164,16 +172,14 @@ class Shooting:
         Integrator tolerances.
     max_steps : int
         Lockstep step limit per integration.
-    record : bool
-        Keep the integrator's step end points (telemetry trajectories).
     """
 
-    def __init__(self, model, bc, geom, n, k, rtol, atol, max_steps=10000, record=False):
+    def __init__(self, model, bc, geom, n, k, rtol, atol, max_steps=10000):
         self.model, self.bc, self.geom = model, bc, geom
         self.n, self.k = n, k
-        self.rtol, self.atol, self.max_steps, self.record = rtol, atol, max_steps, record
+        self.rtol, self.atol, self.max_steps = rtol, atol, max_steps
         self.warm = None  # per-segment warm-start steps
-        self.dense = None  # DenseSegments of the last evaluation with dense=True
+        self.step_cap = None  # a lower step limit for trial evaluations
         self.nfev = 0
         self.njev = 0
 
@@ -190,8 +196,7 @@ class Shooting:
         return z[: n * m].reshape(m, n).T, z[n * m:]
 
     def with_geometry(self, geom):
-        new = Shooting(self.model, self.bc, geom, self.n, self.k, self.rtol, self.atol,
-                       self.max_steps, self.record)
+        new = Shooting(self.model, self.bc, geom, self.n, self.k, self.rtol, self.atol, self.max_steps)
         new.nfev, new.njev = self.nfev, self.njev
         return new
 
@@ -218,7 +223,7 @@ class Shooting:
             return out
         return rhs
 
-    def flow(self, y0, x0, x1, p, arc, sens=False, dense=False, warm=None):
+    def flow(self, y0, x0, x1, p, arc, sens=False, warm=None):
         """Integrate segments from ``x0`` to ``x1`` (arrays (M,)) from states ``y0`` (M, n)."""
         n, k = self.n, self.k
         M = y0.shape[0]
@@ -231,35 +236,34 @@ class Shooting:
             Z0 = np.array(y0, float)
         rhs = self._rhs(x0, h, p, arc, sens)
         return _rk.integrate_lockstep(rhs, Z0, n, rtol=self.rtol, atol=self.atol, first_step=warm,
-                                      max_steps=self.max_steps, dense=dense, record=self.record)
+                                      max_steps=self.max_steps if self.step_cap is None
+                                      else min(self.max_steps, self.step_cap))
 
-    def evaluate(self, z, jac=False, dense=False):
+    def evaluate(self, z, jac=False):
         """Residual (and Jacobian) at ``z``; never raises for failures of ``fun``/``bc``."""
         ev = Evaluation(z=z)
         try:
-            self._evaluate(ev, jac, dense)
-        except (KeyboardInterrupt, SystemExit):
-            raise
-        except Exception as exc:  # noqa: BLE001 - a failing user function is a solver outcome
+            self._evaluate(ev, jac)
+        except UserFunctionError as exc:  # a failing user function is a solver outcome
             ev.failure, ev.exception = "exception", exc
         return ev
 
-    def _evaluate(self, ev, jac, dense):
+    def _evaluate(self, ev, jac):
         n, k, m = self.n, self.k, self.m
         Y, p = self.unpack(ev.z)
         x = self.geom.x(p)
+        ev.x = x
         arc = self.geom.seg_arc
         self.nfev += 1
         self.njev += bool(jac)
         with np.errstate(all="ignore"):
-            res = self.flow(Y[:, :-1].T, x[:-1], x[1:], p, arc, sens=jac, dense=dense, warm=self.warm)
+            res = self.flow(Y[:, :-1].T, x[:-1], x[1:], p, arc, sens=jac, warm=self.warm)
         if res.failure != _rk.OK:
             ev.failure = _FAILURE_NAMES[res.failure]
             ev.failed_segment = res.failed_segment
             return
         self.warm = res.first_step
-        ev.n_steps, ev.steps = res.n_steps, res.steps
-        self.dense = res.dense
+        ev.n_steps, ev.kept = res.n_steps, res.kept
         phi = res.z[:, :n]
         ev.phi = phi
         ev.cont = phi - Y[:, 1:].T
@@ -279,7 +283,7 @@ class Shooting:
             if self.geom.n_switch:
                 G += self._switch_sensitivity(Y, p, x, phi, Phi)
             ev.J = self._assemble(Phi, G, Y, p, ys, ev.bcres)
-            if not np.all(np.isfinite(ev.J)):
+            if not np.all(np.isfinite(ev.J.data)):
                 ev.failure = "nonfinite"
 
     def _switch_sensitivity(self, Y, p, x, phi, Phi):
@@ -290,24 +294,61 @@ class Shooting:
         D = self.geom.dx_dp(self.k)
         return f1[:, :, None] * D[1:, None, :] - np.einsum("mij,mj->mi", Phi, f0)[:, :, None] * D[:-1, None, :]
 
+    def _pattern(self):
+        """Row and column indices of the sparse Jacobian (cached per geometry)."""
+        if getattr(self, "_pat", None) is not None:
+            return self._pat
+        n, k, m = self.n, self.k, self.m
+        M = m - 1
+        i, a, b = np.meshgrid(np.arange(M), np.arange(n), np.arange(n), indexing="ij")
+        r_phi, c_phi = (i * n + a).ravel(), (i * n + b).ravel()
+        i2, a2 = np.meshgrid(np.arange(M), np.arange(n), indexing="ij")
+        r_id, c_id = (i2 * n + a2).ravel(), ((i2 + 1) * n + a2).ravel()
+        i3, a3, q3 = np.meshgrid(np.arange(M), np.arange(n), np.arange(k), indexing="ij")
+        r_g, c_g = (i3 * n + a3).ravel(), (n * m + q3).ravel()
+        cols = [np.arange(n), n * (m - 1) + np.arange(n)]
+        cols += [n * node + np.arange(n) for node in self.geom.switch_nodes]
+        cols.append(n * m + np.arange(k))
+        bcols = np.concatenate(cols)
+        rb, cb = np.meshgrid(n * M + np.arange(n + k), bcols, indexing="ij")
+        self._pat = (np.concatenate([r_phi, r_id, r_g, rb.ravel()]),
+                     np.concatenate([c_phi, c_id, c_g, cb.ravel()]))
+        return self._pat
+
     def _assemble(self, Phi, G, Y, p, ys, r0):
+        """The Jacobian as a sparse CSC matrix, (N, N)."""
         n, k, m = self.n, self.k, self.m
         N = n * m + k
-        M = m - 1
-        J = np.zeros((N, N))
-        blocks = J[: n * M, : n * m].reshape(M, n, m, n)
-        i = np.arange(M)
-        blocks[i, :, i, :] = Phi
-        blocks[i, :, i + 1, :] = -np.eye(n)
-        J[: n * M, n * m:] = G.reshape(n * M, k)
         dya, dyb, dys, dp = self.bc.jac(Y[:, 0], Y[:, -1], p, ys, r0)
-        rows = slice(n * M, N)
-        J[rows, :n] += dya
-        J[rows, n * (m - 1): n * m] += dyb
-        for j, node in enumerate(self.geom.switch_nodes):
-            J[rows, n * node: n * (node + 1)] += dys[:, :, j]
-        J[rows, n * m:] += dp
-        return J
+        bc_blocks = [dya, dyb] + [dys[:, :, j] for j in range(self.geom.n_switch)] + [dp]
+        data = np.concatenate([Phi.ravel(), np.full((m - 1) * n, -1.0), G.ravel(),
+                               np.concatenate(bc_blocks, axis=1).ravel()])
+        rows, cols = self._pattern()
+        return sp.csc_matrix((data, (rows, cols)), shape=(N, N))
+
+    # -- dense output -----------------------------------------------------
+    def dense_output(self, ev):
+        """:class:`~shooting.engine._rk.DenseSegments` of a successful evaluation (3 stage calls)."""
+        _, p = self.unpack(ev.z)
+        x = ev.x
+        a, h, arc = x[:-1], np.diff(x), self.geom.seg_arc
+
+        def rhs_at(seg, tau, y):
+            return self.model.f(a[seg] + tau * h[seg], y.T, p, arc[seg]).T * h[seg][:, None]
+        with np.errstate(all="ignore"):
+            return _rk.dense_from_kept(rhs_at, ev.kept, self.n)
+
+    def trajectory(self, ev):
+        """Integrator step points of an evaluation, ``{"x": (K,), "y": (n, K)}`` sorted in x."""
+        x = ev.x
+        h = np.diff(x)
+        seg = np.concatenate([k[0] for k in ev.kept])
+        tau = np.concatenate([k[1] for k in ev.kept])
+        y0 = np.concatenate([k[3] for k in ev.kept])
+        xs = np.concatenate([x[:-1][seg] + tau * h[seg], x[-1:]])
+        ys = np.concatenate([y0, ev.phi[-1:]]).T
+        order = np.argsort(xs, kind="stable")
+        return {"x": xs[order], "y": ys[:, order]}
 
     # -- refinement ---------------------------------------------------------
     def midpoints(self, z, segs):
@@ -322,19 +363,92 @@ class Shooting:
                                 self.geom.seg_arc[segs])
             if res.failure == _rk.OK and np.all(np.isfinite(res.z)):
                 ymid = res.z
-        except Exception:  # noqa: BLE001 - keep the linear interpolation
+        except UserFunctionError:  # keep the linear interpolation
             pass
         return ymid
 
     def split(self, z, segs):
         """(new Shooting, new z) with a node in the middle of each segment of ``segs``."""
         segs = np.unique(np.asarray(segs, int))
+        return self.insert(z, segs, np.full(segs.size, 0.5), self.midpoints(z, segs))
+
+    def insert(self, z, segs, taus, ynew):
+        """(new Shooting, new z) with nodes at ``taus`` of segments ``segs`` with states ``ynew`` (K, n)."""
         Y, p = self.unpack(z)
-        ymid = self.midpoints(z, segs)
-        Ynew = np.insert(Y, segs + 1, ymid.T, axis=1)
-        new = self.with_geometry(self.geom.split(segs))
+        Ynew = np.insert(Y, segs + 1, ynew.T, axis=1)
+        new = self.with_geometry(self.geom.insert(segs, taus))
         if self.warm is not None:
-            w = self.warm.copy()
-            w[segs] = np.minimum(2 * w[segs], 1.0)
-            new.warm = np.insert(w, segs + 1, w[segs])
+            counts = np.bincount(segs, minlength=self.m - 1) + 1
+            new.warm = np.minimum(np.repeat(self.warm * counts, counts), 1.0)
         return new, new.pack(Ynew, p)
+
+    def place_nodes(self, ev, steps_per_segment=1.0, safety=0.8, rtol_target=None):
+        """Insert nodes so that each segment needs about ``steps_per_segment`` integrator steps.
+
+        Equidistributes, inside every segment, the density ``1 / (safety h_opt)``
+        of the controller's optimal step ``h_opt`` observed in the evaluation
+        ``ev``; new node states come from the dense output, so the guess is not
+        changed.  ``rtol_target``: a (tighter) tolerance the nodes are meant for;
+        the step density is scaled by ``(rtol / rtol_target)^(1/8)``, the
+        step-size law of the order-7 error estimator.  Returns (new Shooting,
+        new z), or None when no segment needs a node.
+        """
+        kept = ev.kept
+        seg = np.concatenate([k[0] for k in kept])
+        tau = np.concatenate([k[1] for k in kept])
+        dtau = np.concatenate([k[2] for k in kept])
+        factor = np.concatenate([k[6] for k in kept])
+        scale = 1.0 if rtol_target is None else (self.rtol / rtol_target) ** 0.125
+        dens = scale / (safety * steps_per_segment * np.clip(factor, 0.2, 10.0))  # pieces per step
+        order = np.lexsort((tau, seg))
+        seg, tau, dtau, dens = seg[order], tau[order], dtau[order], dens[order]
+        total = np.bincount(seg, weights=dens, minlength=self.m - 1)
+        pieces = np.maximum(np.ceil(total - 1e-9), 1).astype(int)
+        if np.all(pieces == 1):
+            return None
+        new_seg, new_tau = [], []
+        for i in np.flatnonzero(pieces > 1):
+            sel = seg == i
+            cum = np.concatenate([[0.0], np.cumsum(dens[sel])])
+            tb = np.concatenate([tau[sel], [1.0]])
+            levels = total[i] * np.arange(1, pieces[i]) / pieces[i]
+            new_tau.append(np.interp(levels, cum, tb))
+            new_seg.append(np.full(pieces[i] - 1, i))
+        segs = np.concatenate(new_seg)
+        taus = np.concatenate(new_tau)
+        from ._result import DenseSolution
+
+        x = ev.x
+        ynew = DenseSolution(x, self.dense_output(ev))(x[segs] + taus * np.diff(x)[segs]).T
+        new, z = self.insert(ev.z, segs, taus, ynew)
+        new.warm = np.ones(new.m - 1)  # about one step per segment at the target tolerance
+        return new, z
+
+    def split_at_steps(self, ev, steps_per_segment=1):
+        """Split segments that took more than ``steps_per_segment`` steps at their step points.
+
+        The new node states are the integrator's own states at those points, so the
+        residual does not change.  Returns (new Shooting, new z) or None.
+        """
+        target = max(1, int(np.ceil(steps_per_segment)))
+        if ev.n_steps is None or ev.n_steps.max() <= target:
+            return None
+        seg = np.concatenate([k[0] for k in ev.kept])
+        tau = np.concatenate([k[1] for k in ev.kept])
+        y0 = np.concatenate([k[3] for k in ev.kept])
+        order = np.lexsort((tau, seg))
+        seg, tau, y0 = seg[order], tau[order], y0[order]
+        rank = np.arange(seg.size) - np.searchsorted(seg, seg)  # step number within its segment
+        sel = (rank > 0) & (rank % target == 0) & (ev.n_steps[seg] > target)
+        new, z = self.insert(ev.z, seg[sel], tau[sel], y0[sel])
+        if self.warm is not None:
+            counts = np.bincount(seg[sel], minlength=self.m - 1) + 1
+            new.warm = np.repeat(np.where(counts > 1, 1.0, self.warm), counts)
+        return new, z
+
+    def loosened(self, rtol, atol):
+        """A copy integrating with other tolerances (for a cheap exploratory pass)."""
+        new = self.with_geometry(self.geom)
+        new.rtol, new.atol = rtol, atol
+        return new
+

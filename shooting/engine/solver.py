@@ -16,7 +16,7 @@ from logging_tools.base import as_sink
 
 from ..errors import InputError
 from . import _newton
-from ._model import BoundaryConditions, UserModel, check_fun_output
+from ._model import BoundaryConditions, UserFunctionError, UserModel, check_fun_output
 from ._result import STATUS_NAMES, BVPResult, DenseSolution, NodeInterpolant, message_for
 from ._shooting import Geometry, Shooting
 
@@ -108,36 +108,37 @@ def _check_first_calls(model, bcs, geom, y, p, n, k, ns):
     x = geom.x(p)
     arc = geom.node_arc
     try:
-        f0 = model.f(x, y, p, arc)
-    except Exception:  # noqa: BLE001 - reported by the solve as status 6
+        with np.errstate(all="ignore"):
+            f0 = model.f(x, y, p, arc)
+    except UserFunctionError:  # reported by the solve as status 6
         return
     check_fun_output(f0, n, x.size)
     if model.fun_jac is not None:
         try:
             f_, J, Jp = model.f_jac(x, y, p, arc)
+        except UserFunctionError:
+            return
         except (ValueError, TypeError) as exc:
             raise InputError("fun_jac", f"returned an unexpected value ({exc})",
                              "df_dy (n, n, m)[, df_dp (n, k, m)]") from None
-        except Exception:  # noqa: BLE001
-            return
         if J.shape != (x.size, n, n) or Jp.shape != (x.size, n, k):
             raise InputError("fun_jac", f"returned df_dy {J.shape[1:] + J.shape[:1]}, "
                              f"df_dp {Jp.shape[1:] + Jp.shape[:1]}", f"({n}, {n}, m) and ({n}, {k}, m)")
     ys = y[:, geom.switch_nodes] if ns else np.zeros((n, 0))
     try:
         r = bcs(y[:, 0], y[:, -1], p, ys)
-    except Exception:  # noqa: BLE001
+    except UserFunctionError:
         return
     if r.size != n + k:
         raise InputError("bc", f"returned {r.size} residuals", f"n + k = {n} + {k} = {n + k}")
     if bcs.bc_jac is not None:
         try:
             dya, dyb, dys, dp = bcs.jac(y[:, 0], y[:, -1], p, ys)
+        except UserFunctionError:
+            return
         except (ValueError, TypeError) as exc:
             raise InputError("bc_jac", f"returned an unexpected value ({exc})",
                              "dbc_dya (n+k, n), dbc_dyb (n+k, n)[, dbc_dp (n+k, k)]") from None
-        except Exception:  # noqa: BLE001
-            return
         if dya.shape != (n + k, n) or dyb.shape != (n + k, n) or dp.shape != (n + k, k):
             raise InputError("bc_jac", f"returned shapes {dya.shape}, {dyb.shape}, {dp.shape}",
                              f"({n + k}, {n}), ({n + k}, {n}), ({n + k}, {k})")
@@ -186,8 +187,8 @@ class _Recorder:
         }
         if sh.k:
             rec["p"] = np.array(p, float)
-        if self.trajectory and ev.steps is not None:
-            rec["trajectory"] = _step_trajectory(sh, x, Y, ev.steps)
+        if self.trajectory and ev.ok:
+            rec["trajectory"] = sh.trajectory(ev)
         self.sink.iterate(rec)
         self.history.append({
             "iteration": self.count, "residual_norm": nr, "continuity": nc, "boundary": nb,
@@ -204,21 +205,6 @@ class _Recorder:
         self.sink.log(level, text)
         if self.verbose >= 2:
             print(f"  [{level}] {text}")
-
-
-def _step_trajectory(sh, x, Y, steps):
-    """Integrator step end points of one evaluation, sorted, as ``{"x": (K,), "y": (n, K)}``."""
-    h = np.diff(x)
-    xs = [x[:-1]]
-    ys = [Y[:, :-1]]
-    for tau, yy in steps:
-        ok = ~np.isnan(tau)
-        xs.append(x[:-1][ok] + tau[ok] * h[ok])
-        ys.append(yy[ok].T)
-    xa = np.concatenate(xs)
-    ya = np.concatenate(ys, axis=1)
-    order = np.argsort(xa, kind="stable")
-    return {"x": xa[order], "y": ya[:, order]}
 
 
 # ---------------------------------------------------------------------------
@@ -251,9 +237,9 @@ def _root_solve(sh, z0, method, opts, record, root_options):
 
     def jac(z):
         ev = get(z, True)
-        if ev.ok:
-            return ev.J
-        return state["good"].J if state["good"] is not None and state["good"].J is not None else ev0.J
+        if not ev.ok:
+            ev = state["good"] if state["good"] is not None and state["good"].J is not None else ev0
+        return ev.J.toarray()
 
     options = dict(root_options or {})
     if method in ("hybr", "lm"):
@@ -297,9 +283,10 @@ def _switch_limiter(sh, z, dz, lam):
 # ---------------------------------------------------------------------------
 # public entry point
 # ---------------------------------------------------------------------------
-def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-8, max_nodes=1000,
+def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-10, max_nodes=1000,
               verbose=0, bc_tol=None, *, method="newton", rtol=1e-10, atol=1e-12, max_iter=50,
-              max_steps=10000, switches=None, refine=True, max_growth=1e6, root_options=None,
+              max_steps=10000, switches=None, refine=True, max_growth=1e6, steps_per_segment=1.0,
+              reuse_jacobian=True, root_options=None,
               sinks=None, trajectory=False, state_names=None, x_name="x", name=None,
               problem_info=None, model=None):
     """Solve a two-point boundary-value problem by multiple shooting.
@@ -365,8 +352,17 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-8
         points (strictly increasing inside ``(x[0], x[-1])``).  The interval is
         split exactly at them; segment ``[s_j, s_{j+1}]`` is arc ``j``.
     refine : bool
-        Allow node insertion (ill-conditioned segments, failed globalization,
-        failed integration of the initial guess).
+        Allow node insertion: placement for speed (``steps_per_segment``),
+        ill-conditioned segments, failed globalization, failed integration of
+        the initial guess.  With ``refine=False`` the nodes ``x`` are kept.
+    steps_per_segment : float or None
+        Target number of integrator steps per segment: nodes are inserted
+        (never removed) so that all segments, integrated in lockstep, finish in
+        about this many steps (1 is fastest: one vectorized step for all
+        segments).  None disables the placement.
+    reuse_jacobian : bool
+        Keep the Jacobian while the simplified Newton contraction is below 0.25
+        (each such iteration costs one state-only integration).
     max_growth : float
         A segment whose transition matrix has ``||Phi||_inf > max_growth`` is split.
     root_options : dict, optional
@@ -426,14 +422,20 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-8
     umodel = UserModel(fun, fun_jac, n, k, multiarc=switches is not None, p_free=p_free)
     bcs = BoundaryConditions(bc, bc_jac, n, k, n_switch=ns if switches is not None else None)
     _check_first_calls(umodel, bcs, geom, y, p, n, k, ns)
-    sh = Shooting(umodel, bcs, geom, n, k, rtol, atol, max_steps=max_steps, record=trajectory)
+    sh = Shooting(umodel, bcs, geom, n, k, rtol, atol, max_steps=max_steps)
 
+    if steps_per_segment is not None:
+        steps_per_segment = _positive("steps_per_segment", steps_per_segment)
     opts = _newton.NewtonOptions(tol=tol, bc_tol=bc_tol, max_iter=int(max_iter), max_nodes=int(max_nodes),
-                                 max_growth=max_growth, refine=bool(refine))
+                                 max_growth=max_growth, refine=bool(refine),
+                                 steps_per_segment=steps_per_segment,
+                                 theta_reuse=0.25 if reuse_jacobian else 0.0,
+                                 xtol=min(1e-12, 1e-2 * tol))
     sink = as_sink(sinks)
     options = {"method": method, "tol": tol, "bc_tol": bc_tol, "rtol": rtol, "atol": atol,
                "max_iter": int(max_iter), "max_nodes": int(max_nodes), "max_steps": int(max_steps),
-               "refine": bool(refine), "max_growth": max_growth,
+               "refine": bool(refine), "max_growth": max_growth, "steps_per_segment": steps_per_segment,
+               "reuse_jacobian": bool(reuse_jacobian),
                "fun_jac": fun_jac is not None, "bc_jac": bc_jac is not None}
     problem = {"name": name or getattr(fun, "__name__", "bvp"), "n": n, "k": k, "m": int(geom.m),
                "n_switch": ns, "a": float(x[0]), "b": float(x[-1])}
@@ -477,11 +479,7 @@ def _dense_samples(result, per_segment=8):
     x = result.x
     t = np.linspace(0.0, 1.0, per_segment + 1)[:-1]
     xx = np.concatenate([(x[:-1, None] + t[None, :] * np.diff(x)[:, None]).ravel(), x[-1:]])
-    try:
-        yy = np.asarray(result.sol(xx), float)
-    except Exception:  # noqa: BLE001
-        return {"x": result.x, "y": result.y}
-    return {"x": xx, "y": yy}
+    return {"x": xx, "y": np.asarray(result.sol(xx), float)}
 
 
 def _finish_result(out, record, model, bcs):
@@ -490,14 +488,15 @@ def _finish_result(out, record, model, bcs):
     Y, p = sh.unpack(z)
     x = sh.geom.x(p)
     sol = None
-    if ev.ok:
-        fin = sh.evaluate(z, jac=False, dense=True)
-        if fin.ok and sh.dense is not None:
-            sol = DenseSolution(x, sh.dense)
+    if ev.ok and ev.kept:
+        try:
+            sol = DenseSolution(x, sh.dense_output(ev))
+        except UserFunctionError:  # fall back to the node interpolant
+            sol = None
     try:
         with np.errstate(all="ignore"):
             yp = model.f(x, Y, p, sh.geom.node_arc)
-    except Exception:  # noqa: BLE001
+    except UserFunctionError:
         yp = np.full_like(Y, np.nan)
     if sol is None:
         if np.all(np.isfinite(yp)):
