@@ -4,14 +4,22 @@
 :func:`scipy.integrate.solve_bvp`; the nodes ``x`` are the shooting nodes.
 All segments and their sensitivities are integrated together by a lockstep
 DOP853 in normalized time; the Newton system uses the variational equations.
+See ``docs/engine.md``.
 
 Public API
 ----------
-solve_bvp       multiple-shooting TPBVP solver (multi-arc problems via ``switches``)
-BVPResult       its result (an ``OptimizeResult``)
-MESSAGES        status -> (name, message) table
+solve_bvp        multiple-shooting TPBVP solver (multi-arc problems via ``switches``)
+BVPResult        its result (an ``OptimizeResult``)
+solve_periodic   periodic orbits of autonomous systems (period unknown, phase condition)
+time_scaled      free interval length: scale ``[t0, t0 + T]`` to ``[0, 1]``, ``T`` a parameter
+phase_condition  the phase conditions of ``solve_periodic``
+continuation     natural-parameter continuation with step halving (also for smoothing parameters)
+MESSAGES         status -> (name, message) table
 """
 from ._result import MESSAGES, STATUS_NAMES, BVPResult
+from .continuation import ContinuationResult, continuation
+from .periodic import phase_condition, solve_periodic, time_scaled
 from .solver import ROOT_METHODS, solve_bvp
 
-__all__ = ["solve_bvp", "BVPResult", "MESSAGES", "STATUS_NAMES", "ROOT_METHODS"]
+__all__ = ["solve_bvp", "BVPResult", "MESSAGES", "STATUS_NAMES", "ROOT_METHODS", "solve_periodic",
+           "time_scaled", "phase_condition", "continuation", "ContinuationResult"]

@@ -163,7 +163,7 @@ class BoundaryConditions:
         w0 = np.concatenate([ya, yb, ys.T.reshape(-1), p])
 
         def split(w):
-            return w[:n], w[n:2 * n], w[2 * n:2 * n + n * ns].reshape(ns, n).T, w[2 * n + n * ns:]
+            return w[:n], w[n:2 * n], w[2 * n + n * ns:], w[2 * n:2 * n + n * ns].reshape(ns, n).T
 
         cols = []
         for j in range(w0.size):

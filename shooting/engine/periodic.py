@@ -1,0 +1,217 @@
+"""Free interval length by time scaling, and autonomous periodic orbits.
+
+Time scaling
+    A problem on ``[t0, t0 + T]`` with ``T`` unknown becomes a problem on
+    ``tau`` in ``[0, 1]`` with ``t = t0 + T tau`` and ``dy/dtau = T f(t, y)``;
+    ``T`` is appended to the parameters.  :func:`time_scaled` builds the
+    scaled ``fun`` / ``fun_jac`` for :func:`~shooting.engine.solve_bvp`.
+
+Periodic orbits of autonomous systems
+    ``y(t + T) = y(t)`` with ``T`` unknown.  The periodicity conditions
+    ``y(0) - y(T) = 0`` alone are not enough: every time shift of an orbit is
+    an orbit too, so the monodromy matrix ``M`` has the trivial Floquet
+    multiplier 1 (eigenvector ``f(y(0))``) and ``M - I`` is singular.  A *phase
+    condition* ``c(y(0)) = 0`` removes the shift, the period column
+    ``df/dT`` borders the system, and the bordered matrix::
+
+        [ M - I   f(y(0)) ]
+        [ c_y^T      0    ]
+
+    is nonsingular exactly when 1 is a simple multiplier and the phase
+    condition is transversal to the flow, ``c_y . f(y(0)) != 0``.  Good
+    choices (``phase=`` of :func:`solve_periodic`): a Poincare plane through
+    the guess, orthogonal to the guessed velocity (the default); fixing a
+    component whose derivative is not zero there (``phase=j``); or starting at
+    an extremum of a component, ``f_j(y(0)) = 0`` (``phase=("extremum", j)``),
+    transversal where ``d f_j / dt != 0``.  Never fix a component at an
+    extremum (``phase=j`` with ``f_j(y(0)) = 0``): that section is tangent.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+from ._result import BVPResult
+from .solver import solve_bvp
+
+__all__ = ["time_scaled", "solve_periodic", "phase_condition"]
+
+
+def time_scaled(fun, fun_jac=None, *, t0=0.0, autonomous=True, dt=1e-6):
+    """Scale ``f(t, y[, p[, arc]])`` on ``[t0, t0 + T]`` to ``[0, 1]`` with ``T = q[-1]``.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(t, y)``, ``fun(t, y, p)`` or ``fun(t, y, p, arc)`` in scipy's
+        vectorized convention (``p`` is passed only when non-empty, ``arc``
+        only when the engine passes it: multi-arc problems).
+    fun_jac : callable, optional
+        ``fun_jac`` of ``fun`` with scipy's shapes.
+    t0 : float
+        Start of the physical interval.
+    autonomous : bool
+        ``f`` does not depend on ``t``.  Otherwise ``df/dT`` contains
+        ``tau f_t``, ``f_t`` by a central difference of step ``dt``.
+
+    Returns
+    -------
+    fun_s, fun_jac_s : callable
+        ``fun_s(tau, y, q[, arc]) = T f(t0 + T tau, y, q[:-1][, arc])`` and its
+        Jacobian ``(df_dy (n, n, m), df_dq (n, k + 1, m))`` (None when
+        ``fun_jac`` is None: the engine then differentiates ``fun_s``).
+    """
+    def call(fn, t, y, p, arc):
+        if arc:
+            return fn(t, y, p, *arc)
+        return fn(t, y, p) if p.size else fn(t, y)
+
+    def fun_s(tau, y, q, *arc):
+        T = q[-1]
+        return T * np.asarray(call(fun, t0 + T * tau, y, q[:-1], arc), float)
+
+    if fun_jac is None:
+        return fun_s, None
+
+    def fun_jac_s(tau, y, q, *arc):
+        T, p = q[-1], q[:-1]
+        t = t0 + T * tau
+        out = call(fun_jac, t, y, p, arc)
+        if p.size:
+            J, Jp = (np.asarray(o, float) for o in out)
+        else:
+            J, Jp = np.asarray(out, float), np.zeros((y.shape[0], 0, y.shape[1]))
+        f = np.asarray(call(fun, t, y, p, arc), float)
+        if not autonomous:
+            f_t = (np.asarray(call(fun, t + dt, y, p, arc), float)
+                   - np.asarray(call(fun, t - dt, y, p, arc), float)) / (2 * dt)
+            f = f + T * tau * f_t
+        return T * J, np.concatenate([T * Jp, f[:, None, :]], axis=1)
+
+    return fun_s, fun_jac_s
+
+
+def phase_condition(phase, fun, y0_guess, p_guess):
+    """The phase condition ``c(ya, p) -> float`` named by ``phase`` (see the module docstring).
+
+    Parameters
+    ----------
+    phase : None, int, ("extremum", int) or callable
+        None: the plane through ``y0_guess`` orthogonal to ``f(y0_guess)``;
+        ``j``: ``y_j(0) = y0_guess[j]``; ``("extremum", j)``: ``f_j(y(0)) = 0``;
+        a callable ``c(ya, p)`` is returned as is.
+    fun : callable
+        The autonomous ``fun(t, y[, p])``.
+    """
+    def f_at(ya, p):
+        col = np.asarray(ya, float)[:, None]
+        t = np.zeros(1)
+        return np.asarray(fun(t, col, p) if np.size(p) else fun(t, col), float)[:, 0]
+
+    if callable(phase):
+        return phase
+    n = y0_guess.size
+    if phase is None:
+        normal = f_at(y0_guess, p_guess)
+        if not np.all(np.isfinite(normal)) or not np.any(normal):
+            raise InputError("phase", "the guess starts at an equilibrium (f = 0)",
+                             "a guess on the orbit, or an explicit phase condition")
+        normal = normal / np.linalg.norm(normal)
+        return lambda ya, p: float(normal @ (np.asarray(ya) - y0_guess))
+    if isinstance(phase, (int, np.integer)) and 0 <= phase < n:
+        j, v = int(phase), float(y0_guess[phase])
+        return lambda ya, p: float(ya[j] - v)
+    if isinstance(phase, tuple) and len(phase) == 2 and phase[0] == "extremum" and 0 <= int(phase[1]) < n:
+        j = int(phase[1])
+        return lambda ya, p: float(f_at(ya, p)[j])
+    raise InputError("phase", f"unknown phase condition {phase!r}",
+                     "None, a state index j, ('extremum', j) or a callable c(ya, p)")
+
+
+def solve_periodic(fun, x, y, p=None, *, fun_jac=None, phase=None, bc=None, bc_jac=None, **options):
+    """Periodic orbit of the autonomous ``dy/dt = f(t, y[, p])`` with unknown period.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(t, y)`` or ``fun(t, y, p)``, vectorized as for ``solve_bvp``; it
+        must not depend on ``t``.
+    x : array_like, shape (m,)
+        Nodes of one period of the guess, ``x[-1] - x[0]`` the period guess.
+    y : array_like, shape (n, m)
+        The guess at the nodes.
+    p : array_like, shape (k,), optional
+        Further unknown parameters; they need ``k`` conditions from ``bc``.
+    fun_jac : callable, optional
+        ``fun_jac(t, y[, p])`` with scipy's shapes.
+    phase : optional
+        The phase condition, see :func:`phase_condition`.
+    bc : callable, optional
+        ``bc(ya, yb, p, T) -> (k,)`` further conditions (for the k parameters),
+        ``T`` the period.
+    bc_jac : None
+        Not used (the boundary conditions are differentiated numerically).
+    **options
+        Passed to :func:`~shooting.engine.solve_bvp` (``tol``, ``rtol``,
+        ``method``, ``sinks``, ...).
+
+    Returns
+    -------
+    BVPResult
+        In physical time: ``x`` spans one period from ``x[0]``, ``sol(t)``
+        accepts any ``t`` in it; ``period`` is the period, ``p`` the further
+        parameters (None when there are none).
+
+    Raises
+    ------
+    shooting.errors.InputError
+        Bad nodes or guess, an unknown phase condition, or ``k`` parameters
+        without ``bc``.
+    """
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    if x.ndim != 1 or x.size < 2 or np.any(np.diff(x) <= 0):
+        raise InputError("x", "must be strictly increasing with at least 2 nodes", "x[0] < ... < x[m-1]")
+    if y.ndim != 2 or y.shape[1] != x.size:
+        raise InputError("y", f"has shape {y.shape}", f"(n, m) with m = {x.size}")
+    pu = np.zeros(0) if p is None else np.asarray(p, float).ravel()
+    k = pu.size
+    if k and bc is None:
+        raise InputError("bc", f"is needed for the {k} parameter(s) p", f"bc(ya, yb, p, T) -> ({k},)")
+    if bc_jac is not None:
+        raise InputError("bc_jac", "is not used by solve_periodic", "None")
+    n = y.shape[0]
+    t0 = float(x[0])
+    T0 = float(x[-1] - x[0])
+    c = phase_condition(phase, fun, y[:, 0].copy(), pu)
+    fun_s, jac_s = time_scaled(fun, fun_jac, t0=t0)
+
+    if k:
+        r0 = np.atleast_1d(np.asarray(bc(y[:, 0], y[:, -1], pu, T0), float))
+        if r0.size != k:
+            raise InputError("bc", f"returned {r0.size} residuals", f"k = {k} (one per parameter)")
+
+    def bc_s(ya, yb, q):
+        extra = np.atleast_1d(np.asarray(bc(ya, yb, q[:-1], q[-1]), float)) if k else []
+        return np.concatenate([ya - yb, [c(ya, q[:-1])], extra])
+
+    tau = (x - t0) / T0
+    options.setdefault("name", getattr(fun, "__name__", "periodic"))
+    info = dict(options.pop("problem_info", None) or {})
+    info.update(periodic=True, period_guess=T0)
+    res = solve_bvp(fun_s, bc_s, tau, y, np.concatenate([pu, [T0]]), fun_jac=jac_s,
+                    problem_info=info, **options)
+    return _to_physical(res, t0, n, k)
+
+
+def _to_physical(res, t0, n, k):
+    """Map a time-scaled result back to physical time."""
+    T = float(res.p[-1])
+    out = BVPResult(dict(res))
+    sol_s = res.sol
+    out.sol = lambda t: sol_s((np.asarray(t, float) - t0) / T)
+    out.x = t0 + T * res.x
+    out.yp = res.yp / T
+    out.period = T
+    out.p = res.p[:-1].copy() if k else None
+    return out

@@ -1,0 +1,126 @@
+"""Periodic orbits with solve_periodic, time scaling, and continuation."""
+import numpy as np
+import pytest
+
+from shooting.engine import examples as ex
+from shooting.engine import solve_bvp
+from shooting.engine.continuation import continuation
+from shooting.engine.periodic import solve_periodic, time_scaled
+from shooting.errors import InputError
+
+
+def vdp(mu):
+    def fun(t, y):
+        return np.vstack([y[1], mu * (1 - y[0] ** 2) * y[1] - y[0]])
+
+    def jac(t, y):
+        J = np.zeros((2, 2, y.shape[1]))
+        J[0, 1] = 1
+        J[1, 0] = -2 * mu * y[0] * y[1] - 1
+        J[1, 1] = mu * (1 - y[0] ** 2)
+        return J
+    return fun, jac
+
+
+@pytest.mark.parametrize("phase", [None, ("extremum", 0), lambda ya, p: ya[1]], ids=["plane", "extremum", "callable"])
+@pytest.mark.parametrize("jac", [False, True], ids=["fd", "analytic"])
+def test_solve_periodic_van_der_pol(phase, jac):
+    fun, fj = vdp(1.0)
+    g = ex.van_der_pol(1.0)
+    res = solve_periodic(fun, 6.5 * g.x, g.y, fun_jac=fj if jac else None, phase=phase)
+    assert res.success, res.message
+    assert res.period == pytest.approx(ex.VDP_PERIOD_MU1, abs=1e-9)
+    assert res.p is None
+    assert res.x[-1] == pytest.approx(res.period)
+    assert np.allclose(res.sol(res.period), res.y[:, 0], atol=1e-9)
+    assert np.allclose(res.yp, fun(0, res.y), atol=1e-9)
+
+
+def test_periodic_with_a_parameter():
+    # find mu of the Van der Pol oscillator whose limit cycle has the period of mu = 2
+    fun2, _ = vdp(2.0)
+    g = ex.van_der_pol(1.0)
+    T2 = solve_periodic(fun2, 6.6 * g.x, g.y).period
+
+    def fun(t, y, p):
+        return np.vstack([y[1], p[0] * (1 - y[0] ** 2) * y[1] - y[0]])
+
+    res = solve_periodic(fun, 6.6 * g.x, g.y, p=[1.5], phase=("extremum", 0),
+                         bc=lambda ya, yb, p, T: np.array([T - T2]))
+    assert res.success, res.message
+    assert res.period == pytest.approx(T2, abs=1e-10)
+    assert res.p[0] == pytest.approx(2.0, abs=1e-8)
+
+
+def test_solve_periodic_input_errors():
+    fun, _ = vdp(1.0)
+    g = ex.van_der_pol(1.0)
+    with pytest.raises(InputError):
+        solve_periodic(fun, g.x, g.y, phase="bad")
+    with pytest.raises(InputError, match="bc"):
+        solve_periodic(lambda t, y, p: fun(t, y), g.x, g.y, p=[1.0])
+    with pytest.raises(InputError, match="equilibrium"):
+        solve_periodic(fun, g.x, np.zeros_like(g.y))
+
+
+def test_time_scaled_free_final_time():
+    # y' = 1 on [0, T] from y(0) = 0 with y(T) = 2.5: T = 2.5 (a free interval length)
+    fun_s, jac_s = time_scaled(lambda t, y: np.ones_like(y), lambda t, y: np.zeros((1, 1, y.shape[1])))
+    res = solve_bvp(fun_s, lambda ya, yb, q: np.array([ya[0], yb[0] - 2.5]), np.linspace(0, 1, 4),
+                    np.zeros((1, 4)), p=[1.0], fun_jac=jac_s)
+    assert res.success and res.p[0] == pytest.approx(2.5, abs=1e-9)
+
+
+def test_time_scaled_nonautonomous_jacobian():
+    # y' = t y: d/dT of T f(T tau, y) includes tau T f_t
+    fun = lambda t, y: t * y  # noqa: E731
+    jac = lambda t, y: t[None, None, :] * np.ones((1, 1, t.size))  # noqa: E731
+    fun_s, jac_s = time_scaled(fun, jac, autonomous=False)
+    tau, y, q = np.array([0.3, 0.7]), np.array([[1.0, 2.0]]), np.array([1.5])
+    _, dq = jac_s(tau, y, q)
+    d = 1e-6
+    fd = (fun_s(tau, y, q + d) - fun_s(tau, y, q - d)) / (2 * d)
+    assert np.allclose(dq[:, 0, :], fd, rtol=1e-7)
+
+
+def test_continuation_van_der_pol_to_mu_10():
+    g = ex.van_der_pol(1.0)
+
+    def solve(mu, seed):
+        pr = ex.van_der_pol(mu, m=2)  # only fun/bc are used
+        return solve_bvp(pr.fun, pr.bc, seed.x, seed.y, seed.p, fun_jac=pr.fun_jac, rtol=1e-8, tol=1e-8)
+
+    seen = []
+    c = continuation(solve, 1.0, 10.0, dict(x=g.x, y=g.y, p=g.p), step=1.5, callback=lambda m, r: seen.append(m))
+    assert c.success, c.message
+    assert c.lam_values[0] == 1.0 and c.lam_values[-1] == 10.0 and seen == c.lam_values
+    # period of the mu = 10 relaxation oscillation (known value 19.0784)
+    assert c.last.p[0] == pytest.approx(19.0784, abs=2e-4)
+
+
+def test_continuation_halves_the_step_on_failure():
+    calls = []
+
+    def solve(lam, seed):
+        calls.append(lam)
+        ok = not (len(calls) == 2)  # the first step fails once
+        from scipy.optimize import OptimizeResult
+        return OptimizeResult(success=ok, x=np.zeros(2), y=np.zeros((1, 2)), p=None, niter=1, sol=None,
+                              message="")
+
+    c = continuation(solve, 0.0, 1.0, dict(x=None, y=None, p=None), step=0.5, predictor="none")
+    assert c.success
+    assert calls[:3] == [0.0, 0.5, 0.25]
+    assert c.nfail == 1 and c.lam_values[-1] == 1.0
+
+
+def test_continuation_log_scale_and_min_step():
+    from scipy.optimize import OptimizeResult
+
+    def solve(eps, seed):  # fails below eps = 1e-3: the continuation stops there
+        return OptimizeResult(success=eps >= 1e-3 - 1e-15, x=None, y=None, p=None, niter=1, message="")
+
+    c = continuation(solve, 1.0, 1e-6, {}, step=1.0, min_step=0.1, scale="log", predictor="none")
+    assert c.status == 1 and not c.success
+    assert c.lam == pytest.approx(1e-3)
+    assert "min_step" in c.message
