@@ -31,7 +31,7 @@ ROW_LABELS = {"published": "published (ours)", "repaired": "repaired (ours)", "o
 
 
 def table5_results(cfg=None, *, cases=tuple(CASES), envelope=None, sinks=None, progress=None,
-                   maxiter: int = 60) -> dict:
+                   maxiter: int = 100) -> dict:
     """All of Table 5 computed in our model.
 
     Parameters
@@ -256,7 +256,7 @@ def register(sub):
     p.add_argument("--bound", action="append", metavar="NAME=LO:HI",
                    help="override an envelope bound (repeatable), e.g. --bound M0=6:15.5; defaults: "
                         + "; ".join(f"{k} [{lo:g}, {hi:g}]" for k, (lo, hi) in pz.DEFAULT_ENVELOPE.items()))
-    p.add_argument("--maxiter", type=int, default=60, help="SLSQP iterations per optimization (default 60)")
+    p.add_argument("--maxiter", type=int, default=100, help="SLSQP iterations per optimization, at most (default 100)")
     p.add_argument("--quiet", action="store_true", help="no progress display on stderr")
     add_model_arguments(p)
     logging_tools.add_log_arguments(p)

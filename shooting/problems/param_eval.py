@@ -622,6 +622,11 @@ def evaluate_batch(params, case: str, cfg: ModelConfig | None = None, method: st
     BatchEvaluation
     """
     P, cfg, m0, mv = _prepare(params, case, cfg)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # failures get a status
+        return _evaluate(P, case, cfg, m0, mv, method, step_m, options)
+
+
+def _evaluate(P, case, cfg, m0, mv, method, step_m, options):
     if method == "chebyshev":
         opt = {**FAST_OPTIONS, **options}
         sol = _solve_fast(P, cfg, m0, mv, **opt)

@@ -29,7 +29,7 @@ from .param_eval import FREE, NAMES, STATE_NAMES, as_params, evaluate_batch, par
 from .param_eval import _kink_levels, published_params, trajectory
 
 __all__ = ["DEFAULT_ENVELOPE", "REPAIR_VARIABLE", "envelope_for", "format_envelope", "repair",
-           "optimize", "ParamOptResult", "kkt"]
+           "optimize", "ParamOptResult", "kkt", "kink_test", "check_optimum"]
 
 _I = {n: i for i, n in enumerate(NAMES)}
 
@@ -359,6 +359,7 @@ def _polish(pb: _Problem, x, kink: bool = False, maxiter: int = 10, h: float = 1
     held = (x == 0.0) | (x == 1.0)
     J0 = float(pb.values(x).J_kg_m[0])
     released = set()
+    r_prev, grew = np.inf, 0
     for k in range(maxiter):
         rows = [np.eye(x.size)[i] for i in np.flatnonzero(held)] + ([pb.h0_normal()] if kink else [])
         D = _null(np.array(rows).reshape(len(rows), x.size), x.size)
@@ -369,6 +370,11 @@ def _polish(pb: _Problem, x, kink: bool = False, maxiter: int = 10, h: float = 1
             return dict(ok=False, x=x, message="polish stopped: non-finite gradient")
         g, a, c = G[0], G[1], float(pb.values(x).constraint[0])
         lam = float(a @ g / (a @ a))
+        r_now = max(np.max(np.abs(g - lam * a)), abs(c))
+        grew = grew + 1 if r_now > r_prev else 0
+        if grew >= 2:
+            return dict(ok=False, x=x, message="polish stopped: the KKT residual grows (not near a KKT point yet)")
+        r_prev = r_now
         if np.max(np.abs(g)) <= tol and abs(c) > tol:  # J flat here (a glide): restore c only
             x = np.clip(x - c * (D @ a) / (a @ a), 0.0, 1.0)
             continue
@@ -425,6 +431,31 @@ def _polish_candidates(pb: _Problem, starts, kink_band_m):
                 return pol, True
             msgs.append(f"with h(0) held on the {hk:.0f} m layer boundary: {pol['message']}")
     return dict(ok=False, x=starts[-1], message="; ".join(msgs)), False
+
+
+def check_optimum(case: str, params: dict, cfg: ModelConfig | None = None, *, fixed=(),
+                  envelope: dict | None = None, fd_step: float = 1e-5, kink_tol_m: float = 1e-3) -> dict:
+    """Constraints and KKT conditions of a claimed optimum (e.g. a cached seed).
+
+    Returns
+    -------
+    dict with ``constraint`` (signed), ``mach_min``, ``alpha_margin_deg``, ``inside_envelope``,
+    ``kink`` (h(0) on a layer boundary), ``kink_test`` (or None) and the :func:`kkt` entries.
+    """
+    spec = case_spec(case)
+    free = tuple(n for n in FREE[spec.name] if n not in fixed)
+    env = envelope_for(spec.name, params, envelope)
+    pb = _Problem(spec.name, params, free, env, cfg, {}, fd_step)
+    x = pb.x_of(as_params(params)[0])
+    inside = bool(np.all((x >= -1e-12) & (x <= 1 + 1e-12)))
+    x = np.clip(x, 0.0, 1.0)
+    _, dist = pb.nearest_kink(x)
+    kink = bool(abs(dist) <= kink_tol_m and np.any(pb.h0_normal()))
+    K = kkt(pb, x, kink=kink)
+    ev = pb.values(x)
+    return dict(constraint=float(ev.constraint[0]), mach_min=float(ev.mach_min[0]),
+                alpha_margin_deg=float(ev.alpha_margin_deg[0]), J_kg_m=float(ev.J_kg_m[0]),
+                inside_envelope=inside, kink=kink, kink_test=kink_test(pb, x) if kink else None, **K)
 
 
 # --------------------------------------------------------------------------- repair
@@ -532,9 +563,9 @@ def _record(pb, x, it, t0):
 
 
 def optimize(case: str, start: dict | None = None, cfg: ModelConfig | None = None, *,
-             fixed=(), envelope: dict | None = None, maxiter: int = 60, ftol: float = 1e-12,
+             fixed=(), envelope: dict | None = None, maxiter: int = 100, ftol: float = 1e-12,
              fd_step: float = 1e-5, ctol: float = 1e-10, kkt_tol: float = 1e-6, polish: bool = True,
-             kink_band_m: float = 300.0, sinks=None,
+             kink_band_m: float = 300.0, chunk_iter: int = 20, sinks=None,
              **eval_options) -> ParamOptResult:
     """Minimize J of ``case`` with SLSQP over the envelope, from ``start``.
 
@@ -558,6 +589,9 @@ def optimize(case: str, start: dict | None = None, cfg: ModelConfig | None = Non
         finite-difference Hessian (:func:`_polish`).  SLSQP's quasi-Newton model converges
         slowly here (the reduced Hessian is ill-conditioned); the polish makes the optimum
         exact to the evaluation's precision.
+    chunk_iter : int
+        SLSQP runs in chunks of this many iterations (restarted from where it stopped) with a
+        polish attempt after each, until one converges or ``maxiter`` iterations are spent.
     kink_band_m : float
         If the plain polish fails and h(0) is within this distance of a layer boundary of
         the atmosphere, polish again with h(0) held on the boundary (an optimum on the kink
@@ -644,21 +678,29 @@ def optimize(case: str, start: dict | None = None, cfg: ModelConfig | None = Non
         sink.iterate(_record(pb, xk, it[0], t0))
 
     try:
-        res = minimize(fun, x0, jac=jac, method="SLSQP", bounds=[(0.0, 1.0)] * x0.size,
-                       constraints=cons, callback=callback,
-                       options=dict(maxiter=maxiter, ftol=ftol))
-        mode, smsg, nit = int(res.status), str(res.message), int(res.nit)
-        xs = np.clip(res.x, 0.0, 1.0)
-        track(xs)
+        # SLSQP in chunks (each restart resets its quasi-Newton model); after each chunk try
+        # the KKT polish, which converges fast once SLSQP is near the optimum
+        xs, nit, pol, kink = x0, 0, None, False
+        while True:
+            chunk = min(chunk_iter, maxiter - nit) if polish else maxiter
+            res = minimize(fun, xs, jac=jac, method="SLSQP", bounds=[(0.0, 1.0)] * x0.size,
+                           constraints=cons, callback=callback, options=dict(maxiter=chunk, ftol=ftol))
+            mode, smsg = int(res.status), str(res.message)
+            nit += int(res.nit)
+            xs = np.clip(res.x, 0.0, 1.0)
+            track(xs)
+            if polish:
+                pol, kink = _polish_candidates(pb, [xs] + ([best[0]] if best[0] is not None else []),
+                                               kink_band_m)
+                if pol["ok"]:
+                    break
+            if not polish or nit >= maxiter or mode not in (0, 9) or res.nit == 0:
+                break
         x = best[0] if best[0] is not None else xs
-        pol, kink = None, False
-        if polish:
-            pol, kink = _polish_candidates(pb, [xs] + ([best[0]] if best[0] is not None else []),
-                                           kink_band_m)
-            if pol["ok"]:
-                x = pol["x"]
-                it[0] += 1
-                sink.iterate(_record(pb, x, it[0], t0))
+        if pol is not None and pol["ok"]:
+            x = pol["x"]
+            it[0] += 1
+            sink.iterate(_record(pb, x, it[0], t0))
     except KeyboardInterrupt:
         sink.finish(dict(status=-1, success=False, message="interrupted", niter=it[0]))
         raise

@@ -24,15 +24,15 @@ from .cases import case_config, case_spec
 from .param_eval import (FAST_OPTIONS, FREE, NAMES, STATE_NAMES, BatchEvaluation, Trajectory,
                          as_params, evaluate_batch, params_dict, published_params, rk4_sequential,
                          trajectory)
-from .param_opt import (DEFAULT_ENVELOPE, REPAIR_VARIABLE, ParamOptResult, envelope_for,
-                        format_envelope, kkt, optimize, repair)
+from .param_opt import (DEFAULT_ENVELOPE, REPAIR_VARIABLE, ParamOptResult, check_optimum,
+                        envelope_for, format_envelope, kkt, optimize, repair)
 from .paper import TABLE5
 from .steady_reference import steady_reference
 
 __all__ = ["NAMES", "FREE", "STATE_NAMES", "FAST_OPTIONS", "DEFAULT_ENVELOPE", "REPAIR_VARIABLE",
            "BatchEvaluation", "Trajectory", "ParamOptResult", "as_params", "params_dict",
            "published_params", "evaluate_batch", "trajectory", "rk4_sequential", "repair",
-           "optimize", "kkt", "envelope_for", "format_envelope", "steady_at_mach",
+           "optimize", "kkt", "check_optimum", "envelope_for", "format_envelope", "steady_at_mach",
            "row_summary", "case_rows", "parameterized_optimum", "SEEDS_PATH"]
 
 #: Cached optimum parameter sets (default model, default envelope), for fast seeds and tests.
@@ -110,7 +110,7 @@ def _paper_block(case: str) -> dict:
 
 
 def case_rows(case: str, cfg: ModelConfig | None = None, *, envelope: dict | None = None,
-              sinks=None, progress=None, maxiter: int = 60) -> dict:
+              sinks=None, progress=None, maxiter: int = 100) -> dict:
     """All rows of one case of Table 5.
 
     Returns
