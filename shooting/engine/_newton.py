@@ -33,7 +33,7 @@ class NewtonOptions:
     max_growth: float = 1e6
     refine: bool = True
     lam_min: float = 1e-4
-    theta_reuse: float = 0.25
+    theta_reuse: float = 0.1
     xtol: float = 1e-12
     residual_growth: float = 2.0
     lam_switch: float = 0.05
@@ -64,7 +64,7 @@ class LinearSolver:
     """
 
     def __init__(self, J, rcond_min=1e-14):
-        self.J = sp.csc_matrix(J)
+        self.J = J if sp.isspmatrix_csc(J) else sp.csc_matrix(J)
         self.singular = False
         self.rcond = 0.0
         try:
@@ -72,17 +72,32 @@ class LinearSolver:
         except RuntimeError:  # "Factor is exactly singular"
             self.lu, self.singular = None, True
             return
-        N = self.J.shape[0]
-        inv = spl.LinearOperator((N, N), matvec=self.lu.solve, rmatvec=lambda v: self.lu.solve(v, trans="T"),
-                                 dtype=float)
-        try:
-            with np.errstate(all="ignore"):
-                inv_norm = spl.onenormest(inv) if N > 4 else np.abs(np.linalg.inv(self.J.toarray())).sum(0).max()
-            anorm = abs(self.J).sum(axis=0).max()
-            self.rcond = float(1.0 / (anorm * inv_norm)) if np.isfinite(inv_norm) and inv_norm > 0 else 0.0
-        except (ValueError, np.linalg.LinAlgError, RuntimeError):
-            self.rcond = 0.0
+        with np.errstate(all="ignore"):
+            inv_norm = self._inverse_norm_estimate()
+        anorm = float(np.abs(self.J).sum(axis=0).max())
+        if np.isfinite(inv_norm) and inv_norm > 0 and anorm > 0:
+            self.rcond = 1.0 / (anorm * inv_norm)
         self.singular = not (self.rcond > rcond_min)
+
+    def _inverse_norm_estimate(self, iterations=4):
+        """Hager's estimate of ``||J^{-1}||_1`` (Higham, *Accuracy and Stability*, Alg. 15.1)."""
+        N = self.J.shape[0]
+        v = np.full(N, 1.0 / N)
+        est = 0.0
+        for _ in range(iterations):
+            y = self.lu.solve(v)
+            est_new = float(np.abs(y).sum())
+            if not np.isfinite(est_new):
+                return np.inf
+            zeta = np.where(y >= 0, 1.0, -1.0)
+            zz = self.lu.solve(zeta, trans="T")
+            j = int(np.argmax(np.abs(zz)))
+            if est_new <= est or abs(zz[j]) <= zz @ v:
+                return max(est, est_new)
+            est = est_new
+            v = np.zeros(N)
+            v[j] = 1.0
+        return est
 
     def solve(self, rhs):
         if self.singular:
@@ -234,6 +249,7 @@ class _Newton:
         lin = None
         fresh = False
         lam_next = 1.0
+        last_theta = None  # contraction of the last accepted full step
         radius = None  # trust radius (scaled norm) once damping has failed
         while True:
             if is_converged(self.sh, ev, opts.tol, opts.bc_tol):
@@ -281,10 +297,14 @@ class _Newton:
                     return self.fail(ev, z)
                 continue
             lam = self.limiter(self.sh, z, dz, lam_next if fresh else 1.0)
+            # when the last full step contracted slowly, the next Jacobian will be needed:
+            # integrate the sensitivities along with the full-step trial (optimistic)
+            optimistic = fresh and lam == 1.0 and last_theta is not None and last_theta >= opts.theta_reuse
             accepted, theta = False, 1.0
             while lam >= opts.lam_min:
                 zt = z + lam * dz
-                evt = self.evaluate(zt, False, trial=True)
+                evt = self.evaluate(zt, optimistic, trial=True)
+                optimistic = False
                 if not evt.ok:
                     lam *= 0.25
                     continue
@@ -307,6 +327,10 @@ class _Newton:
                      f"{'accepted' if accepted else 'rejected'}{'' if fresh else ' (simplified)'}")
             if accepted:
                 z, ev = zt, evt
+                last_theta = theta if lam == 1.0 else None
+                if ev.J is not None:
+                    lam_next = 1.0
+                    continue
                 if lam == 1.0 and theta < opts.theta_reuse and not lin.singular:
                     fresh = False  # keep the Jacobian: simplified Newton step next
                     continue

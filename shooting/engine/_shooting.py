@@ -311,8 +311,15 @@ class Shooting:
         cols.append(n * m + np.arange(k))
         bcols = np.concatenate(cols)
         rb, cb = np.meshgrid(n * M + np.arange(n + k), bcols, indexing="ij")
-        self._pat = (np.concatenate([r_phi, r_id, r_g, rb.ravel()]),
-                     np.concatenate([c_phi, c_id, c_g, cb.ravel()]))
+        rows = np.concatenate([r_phi, r_id, r_g, rb.ravel()])
+        cols = np.concatenate([c_phi, c_id, c_g, cb.ravel()])
+        N = n * m + k
+        # CSC structure once: entry order -> (column, row) order; duplicates are summed
+        key = cols * N + rows
+        order = np.argsort(key, kind="stable")
+        uniq, slot = np.unique(key[order], return_inverse=True)
+        indptr = np.searchsorted(uniq // N, np.arange(N + 1)).astype(np.int32)
+        self._pat = (order, slot, uniq.size, (uniq % N).astype(np.int32), indptr)
         return self._pat
 
     def _assemble(self, Phi, G, Y, p, ys, r0):
@@ -323,8 +330,9 @@ class Shooting:
         bc_blocks = [dya, dyb] + [dys[:, :, j] for j in range(self.geom.n_switch)] + [dp]
         data = np.concatenate([Phi.ravel(), np.full((m - 1) * n, -1.0), G.ravel(),
                                np.concatenate(bc_blocks, axis=1).ravel()])
-        rows, cols = self._pattern()
-        return sp.csc_matrix((data, (rows, cols)), shape=(N, N))
+        order, slot, nnz, indices, indptr = self._pattern()
+        vals = np.bincount(slot, weights=data[order], minlength=nnz)
+        return sp.csc_matrix((vals, indices, indptr), shape=(N, N))
 
     # -- dense output -----------------------------------------------------
     def dense_output(self, ev):

@@ -361,7 +361,7 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
         about this many steps (1 is fastest: one vectorized step for all
         segments).  None disables the placement.
     reuse_jacobian : bool
-        Keep the Jacobian while the simplified Newton contraction is below 0.25
+        Keep the Jacobian while the simplified Newton contraction is below 0.1
         (each such iteration costs one state-only integration).
     max_growth : float
         A segment whose transition matrix has ``||Phi||_inf > max_growth`` is split.
@@ -429,7 +429,7 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
     opts = _newton.NewtonOptions(tol=tol, bc_tol=bc_tol, max_iter=int(max_iter), max_nodes=int(max_nodes),
                                  max_growth=max_growth, refine=bool(refine),
                                  steps_per_segment=steps_per_segment,
-                                 theta_reuse=0.25 if reuse_jacobian else 0.0,
+                                 theta_reuse=0.1 if reuse_jacobian else 0.0,
                                  xtol=min(1e-12, 1e-2 * tol))
     sink = as_sink(sinks)
     options = {"method": method, "tol": tol, "bc_tol": bc_tol, "rtol": rtol, "atol": atol,

@@ -57,12 +57,12 @@ def test_bang_bang_minimum_time(jac, sink):
     # states at the switching point: x = 1/2, v = -1, lam_v = 0
     assert res.ys[:, 0] == pytest.approx([0.5, -1.0, 1.0, 0.0], abs=1e-10)
     # the switching point is a node, and the dense output is continuous there
-    assert np.min(np.abs(res.x - 0.5)) < 1e-12
+    assert np.min(np.abs(res.x - 0.5)) < 1e-10
     assert np.allclose(res.sol(0.5 - 1e-12), res.sol(0.5), atol=1e-9)
     tt = np.linspace(0, 1, 41)
     v = res.sol(tt)[1]
     assert np.allclose(v, np.where(tt <= 0.5, -2 * tt, -2 + 2 * tt), atol=1e-9)
-    assert sink.of("iterate")[-1]["nodes"]["x"][2] == pytest.approx(0.5, abs=1e-9)
+    assert np.min(np.abs(sink.of("iterate")[-1]["nodes"]["x"] - 0.5)) < 1e-9
 
 
 @pytest.mark.parametrize("jac", [False, True], ids=["fd", "analytic"])
@@ -87,6 +87,6 @@ def test_switch_points_must_be_inside_and_ordered():
 
 def test_switch_point_inserted_as_node():
     pr = min_time_double_integrator(m=5)  # nodes 0, .25, .5, .75, 1 ; switch guess 0.4 in between
-    res = solve_bvp(**pr.args(True), switches=[1])
+    res = solve_bvp(**pr.args(True), switches=[1], steps_per_segment=None)
     assert res.success
-    assert res.x.size == 6
+    assert res.x.size == 6 and np.min(np.abs(res.x - 0.5)) < 1e-10

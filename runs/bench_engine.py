@@ -1,0 +1,165 @@
+"""Benchmark: shooting.engine.solve_bvp against scipy.integrate.solve_bvp at matched accuracy.
+
+Both solvers get the same problems, guesses and (analytic) Jacobians in one run.
+The accuracy of a solve is its error against the exact answer (period or
+eigenvalue, or the max-norm error of the dense solution); for scipy the
+loosest ``tol`` of a sweep that reaches the accuracy of ours is timed (if none
+does, its most accurate one).  Times are the best of ``--repeat`` runs,
+interleaved.  Writes ``runs/out/bench_engine.json``.
+
+Usage: ``python runs/bench_engine.py [--repeat 7] [--quick]``
+"""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small dense algebra: threads only add noise
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import scipy  # noqa: E402
+from scipy.integrate import solve_bvp as scipy_solve_bvp  # noqa: E402
+
+from shooting.engine import examples as ex  # noqa: E402
+from shooting.engine import solve_bvp  # noqa: E402
+
+OUT = Path(__file__).resolve().parent / "out" / "bench_engine.json"
+SCIPY_TOLS = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
+
+
+def _error(pr, res):
+    """Error of a result against the exact answer (parameter if known, else the dense solution)."""
+    if not res.success:
+        return float("inf")
+    if pr.p_exact is not None:
+        return float(np.abs(np.asarray(res.p) - pr.p_exact).max())
+    xx = np.linspace(pr.x[0], pr.x[-1], 401)
+    return float(np.abs(res.sol(xx) - pr.exact(xx)).max())
+
+
+class _Counted:
+    def __init__(self, fn):
+        self.fn, self.n = fn, 0
+
+    def __call__(self, *a):
+        self.n += 1
+        return self.fn(*a)
+
+
+def _ours(pr, rtol, jac=True):
+    fun = _Counted(pr.fun)
+    res = solve_bvp(fun, pr.bc, pr.x, pr.y, pr.p, fun_jac=pr.fun_jac if jac else None,
+                    bc_jac=pr.bc_jac if jac else None, rtol=rtol, atol=rtol * 1e-2, tol=max(1e-12, rtol))
+    return res, fun.n
+
+
+def _scipy(pr, tol, jac=True):
+    fun = _Counted(pr.fun)
+    res = scipy_solve_bvp(fun, pr.bc, pr.x, pr.y, pr.p, fun_jac=pr.fun_jac if jac else None,
+                          bc_jac=pr.bc_jac if jac else None, tol=tol, max_nodes=200000)
+    return res, fun.n
+
+
+def _best_time(calls, repeat):
+    """Best wall time of each call, interleaved over ``repeat`` rounds."""
+    best = [float("inf")] * len(calls)
+    for _ in range(repeat):
+        for i, c in enumerate(calls):
+            t = time.perf_counter()
+            c()
+            best[i] = min(best[i], time.perf_counter() - t)
+    return best
+
+
+PROBLEMS = {
+    "van_der_pol_mu1 (periodic)": lambda: ex.van_der_pol(1.0, m=20),
+    "kepler_e0.5 (periodic)": lambda: ex.kepler(0.5, m=12),
+    "kepler_e0 (periodic)": lambda: ex.kepler(0.0, m=12),
+    "bratu_lam3": lambda: ex.bratu(3.0, m=10),
+    "sturm_liouville": lambda: ex.sturm_liouville(m=10),
+}
+
+
+def bench_problem(name, make, rtols, repeat, jac=True):
+    pr = make()
+    rows = []
+    for rtol in rtols:
+        res, nfun = _ours(pr, rtol, jac)
+        err = _error(pr, res)
+        # loosest scipy tol that reaches our error
+        chosen = None
+        sweep = []
+        for tol in SCIPY_TOLS:
+            sres, snfun = _scipy(pr, tol, jac)
+            serr = _error(pr, sres)
+            sweep.append({"tol": tol, "error": serr, "success": bool(sres.success)})
+            if sres.success and serr <= err:
+                chosen = (tol, sres, snfun, serr)
+                break
+        matched = chosen is not None
+        if chosen is None:
+            ok = [s for s in sweep if s["success"]]
+            tol = min(ok, key=lambda s: s["error"])["tol"] if ok else SCIPY_TOLS[-1]
+            sres, snfun = _scipy(pr, tol, jac)
+            chosen = (tol, sres, snfun, _error(pr, sres))
+        tol, sres, snfun, serr = chosen
+        t_ours, t_scipy = _best_time([lambda: _ours(pr, rtol, jac), lambda: _scipy(pr, tol, jac)], repeat)
+        row = {
+            "problem": name, "analytic_jacobians": jac,
+            "ours": {"rtol": rtol, "time_s": t_ours, "error": err, "status": int(res.status),
+                     "niter": int(res.niter), "nfev": int(res.nfev), "njev": int(res.njev),
+                     "fun_calls": nfun, "nodes": int(res.x.size)},
+            "scipy": {"tol": tol, "time_s": t_scipy, "error": serr, "status": int(sres.status),
+                      "niter": int(sres.niter), "fun_calls": snfun, "nodes": int(sres.x.size),
+                      "matched_accuracy": matched},
+            "scipy_sweep": sweep,
+            "time_ratio_scipy_over_ours": t_scipy / t_ours,
+        }
+        rows.append(row)
+        print(f"{name:28s} jac={'y' if jac else 'n'} rtol={rtol:.0e}  ours {t_ours * 1e3:7.2f} ms err {err:8.1e} "
+              f"it {res.niter:2d} nfev {res.nfev:3d} m {res.x.size:4d} | scipy tol={tol:.0e} "
+              f"{t_scipy * 1e3:7.2f} ms err {serr:8.1e} it {sres.niter:2d} m {sres.x.size:5d}"
+              f"{'' if matched else ' (not matched)'} | scipy/ours {t_scipy / t_ours:5.2f}")
+    return rows
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=7, help="timing rounds (best of)")
+    ap.add_argument("--quick", action="store_true", help="one accuracy level, 3 rounds")
+    args = ap.parse_args(argv)
+    rtols = [1e-10] if args.quick else [1e-8, 1e-10]
+    repeat = 3 if args.quick else args.repeat
+    rows = []
+    for name, make in PROBLEMS.items():
+        for jac in (True, False):
+            rows += bench_problem(name, make, rtols, repeat, jac)
+    periodic = [r for r in rows if "periodic" in r["problem"] and r["scipy"]["matched_accuracy"]]
+    ratios = [r["time_ratio_scipy_over_ours"] for r in periodic]
+    summary = {
+        "periodic_geomean_ratio_scipy_over_ours": float(np.exp(np.mean(np.log(ratios)))) if ratios else None,
+        "periodic_min_ratio": min(ratios) if ratios else None,
+        "all_geomean_ratio": float(np.exp(np.mean(np.log([r["time_ratio_scipy_over_ours"] for r in rows])))),
+    }
+    out = {
+        "benchmark": "shooting.engine.solve_bvp vs scipy.integrate.solve_bvp",
+        "environment": {"python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
+                        "machine": platform.machine(), "cpus": os.cpu_count(),
+                        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+                        "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS")},
+        "repeat": repeat, "rows": rows, "summary": summary,
+    }
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    OUT.write_text(json.dumps(out, indent=2))
+    print(json.dumps(summary, indent=2))
+    print(f"wrote {OUT}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
