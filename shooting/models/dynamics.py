@@ -164,16 +164,16 @@ def alpha_for_lift(force_N, q, mach, throttle, cfg: ModelConfig = DEFAULT, alpha
         al = np.broadcast_to(np.asarray(alpha0_deg, float), F.shape).copy()
     al = np.clip(al, ALPHA_MIN_DEG, ALPHA_MAX_DEG)
     d2r = np.pi / 180.0
+    active = np.ones(F.shape, bool)  # each element iterates until its own step is small
     for _ in range(maxiter):
         ct = thrust_coefficient_max(M, al, cfg)
         sa, ca = np.sin(al * d2r), np.cos(al * d2r)
         r = q * S * lift_coefficient(M, al) + s * q * Ae * ct * sa - F
         dr = q * S * cla + s * q * Ae * (thrust_coefficient_max_dalpha(M, al, cfg) * sa + ct * ca * d2r)
-        step = r / dr
-        al_new = np.clip(al - step, ALPHA_MIN_DEG, ALPHA_MAX_DEG)
-        done = np.abs(al_new - al) <= tol_deg * (1.0 + np.abs(al))
+        al_new = np.where(active, np.clip(al - r / dr, ALPHA_MIN_DEG, ALPHA_MAX_DEG), al)
+        active &= np.abs(al_new - al) > tol_deg * (1.0 + np.abs(al))
         al = al_new
-        if np.all(done):
+        if not active.any():
             break
     ct = thrust_coefficient_max(M, al, cfg)
     r = q * S * lift_coefficient(M, al) + s * q * Ae * ct * np.sin(al * d2r) - F

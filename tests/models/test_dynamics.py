@@ -81,3 +81,13 @@ def test_eom_level_circular_orbit_speed():
     a0 = -cl0(M) / cl_alpha_per_deg(M)  # zero lift
     dgam = eom_range_V(h, V, 0.0, 1000.0, a0, 0.0, CFG)[2]
     assert abs(dgam) * (CFG.R0_m + h) < 1e-12
+
+
+def test_alpha_for_lift_batch_equals_one_by_one():
+    """Each element iterates on its own: a batch member does not depend on its neighbours."""
+    F = np.array([3e5, 5e5, 9e5, 2e5])
+    q = np.array([6000.0, 7000.0, 9000.0, 5000.0])
+    al, _ = alpha_for_lift(F, q, 14.8, 1.0, CFG)
+    for i in range(len(F)):
+        ai, _ = alpha_for_lift(F[i], q[i], 14.8, 1.0, CFG)
+        assert ai == al[i]
