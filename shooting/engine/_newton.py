@@ -41,7 +41,7 @@ class NewtonOptions:
     max_refinements: int = 12
     steps_per_segment: float | None = 1.0
     placement_rtol: float = 1e-6
-    placement_safety: float = 0.8
+    placement_safety: float = 0.5
 
 
 @dataclass
@@ -106,7 +106,10 @@ class LinearSolver:
 
 
 def is_converged(sh, ev, tol, bc_tol):
-    """Scaled continuity defects ``|c_i| / (1 + |y_{i+1}|) <= tol`` and ``|g| <= bc_tol``."""
+    """Scaled continuity defects ``|c_i| / (1 + |y_{i+1}|) <= tol`` and ``|g| <= bc_tol``.
+
+    The Newton iteration requires in addition a scaled Newton correction below ``tol``.
+    """
     if not ev.ok:
         return False
     Y, _ = sh.unpack(ev.z)
@@ -211,10 +214,13 @@ class _Newton:
                     placed[0].rtol, placed[0].atol = sh.rtol, sh.atol
                     self.log("info", f"node placement: {sh.m} -> {placed[0].m} nodes")
                     self.sh, z = placed
-                    ev = self._evaluate(self.sh, z, False)
-                    z = self.stragglers(z, ev)
         self.max_placed = min(opts.max_nodes, 4 * self.sh.m)
         ev = self._evaluate(self.sh, z, True)
+        if ev.ok and opts.refine and opts.steps_per_segment:
+            m = self.sh.m
+            z = self.stragglers(z, ev)  # a segment the placement made too long
+            if self.sh.m != m:
+                ev = self._evaluate(self.sh, z, True)
         while True:
             if not ev.ok:
                 if ev.failure == "exception" or ev.failed_segment is None or not self.can_split(1):
@@ -252,10 +258,6 @@ class _Newton:
         last_theta = None  # contraction of the last accepted full step
         radius = None  # trust radius (scaled norm) once damping has failed
         while True:
-            if is_converged(self.sh, ev, opts.tol, opts.bc_tol):
-                return self.out(0, "", z, ev)
-            if self.niter >= opts.max_iter:
-                return self.out(1, f"{self.niter} iterations", z, ev)
             if ev.J is not None:
                 segs = _long_segments(ev, opts)
                 if segs and self.can_split(len(segs)):
@@ -266,11 +268,18 @@ class _Newton:
                     continue
                 lin = LinearSolver(ev.J, max(1e-14, 10.0 * self.sh.rtol))
                 fresh = True
-            self.niter += 1
             w = 1.0 / (1.0 + np.abs(z))
             dz = -lin.solve(ev.F)
             if not np.all(np.isfinite(dz)):
                 return self.out(2, "non-finite Newton step", z, ev)
+            # converged: small defects and a small (simplified) Newton correction, i.e. the
+            # estimated error of z, scaled by 1 + |z|, below tol
+            if is_converged(self.sh, ev, opts.tol, opts.bc_tol) and \
+                    (lin.singular or np.max(np.abs(dz) * w) <= opts.tol):
+                return self.out(0, "", z, ev)
+            if self.niter >= opts.max_iter:
+                return self.out(1, f"{self.niter} iterations", z, ev)
+            self.niter += 1
             ndz = _wnorm(dz, w)
             nF = float(np.linalg.norm(ev.F))
             if fresh and not lin.singular and np.max(np.abs(dz) * w) <= opts.xtol:

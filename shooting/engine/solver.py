@@ -329,7 +329,9 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
         differences.
     tol : float
         Convergence: every scaled continuity defect ``|c_i| / (1 + |y_{i+1}|)``
-        at most ``tol``.  The error of the solution is then set by ``rtol``.
+        at most ``tol`` and (method ``"newton"``) the next Newton correction,
+        scaled by ``1 + |z|``, at most ``tol``.  The error of the solution is
+        then set by the integrator tolerance ``rtol``.
     max_nodes : int
         Maximum number of nodes after refinement.
     verbose : {0, 1, 2}
