@@ -37,7 +37,6 @@ class NewtonOptions:
     xtol: float = 1e-12
     residual_growth: float = 2.0
     lam_switch: float = 0.05
-    lm_tries: int = 6
     max_refinements: int = 12
     steps_per_segment: float | None = 1.0
     placement_rtol: float = 1e-6

@@ -90,3 +90,62 @@ def test_switch_point_inserted_as_node():
     res = solve_bvp(**pr.args(True), switches=[1], steps_per_segment=None)
     assert res.success
     assert res.x.size == 6 and np.min(np.abs(res.x - 0.5)) < 1e-10
+
+
+def test_periodic_two_switches_time_scaled():
+    """Triangle wave: x' = +1, -1, +1 on three arcs, switching at x = 1 and x = -1.
+
+    The structure of a periodic bang-bang problem: free period (time scaling),
+    periodicity, a phase condition, two switching points with their conditions.
+    Exact: T = 4, switches at 1/4 and 3/4 of the period.
+    """
+    from shooting.engine import time_scaled
+
+    def fun(t, y, p, arc):
+        return np.where(arc == 1, -1.0, 1.0)[None, :] * np.ones_like(y)
+
+    fun_s, _ = time_scaled(fun)  # q = [s1, s2, T]: switching points in normalized time, T last
+
+    def bc(ya, yb, q, ys):
+        return np.array([ya[0] - yb[0], ya[0], ys[0, 0] - 1.0, ys[0, 1] + 1.0])
+
+    x = np.linspace(0, 1, 7)
+    y = np.interp(x, [0, 0.3, 0.7, 1.0], [0, 0.8, -0.8, 0])[None, :]
+    res = solve_bvp(fun_s, bc, x, y, p=[0.3, 0.7, 3.0], switches=[0, 1])
+    assert res.success, res.message
+    assert res.p == pytest.approx([0.25, 0.75, 4.0], abs=1e-10)
+    assert res.ys[0] == pytest.approx([1.0, -1.0], abs=1e-10)
+    tt = np.linspace(0, 1, 33)
+    tri = np.interp(tt, [0, 0.25, 0.75, 1.0], [0, 1, -1, 0])
+    assert np.abs(res.sol(tt)[0] - tri).max() < 1e-9
+
+
+def test_smoothing_continuation_then_exact_switching():
+    """Relaxed control u = -tanh(lam_v / eps) continued to eps = 1e-3, then the exact two-arc problem."""
+    from shooting.engine import continuation
+
+    def make(eps):
+        def fun(x, y, p):
+            return p[0] * np.vstack([y[1], -np.tanh(y[3] / eps), np.zeros_like(y[0]), -y[2]])
+
+        def bc(ya, yb, p):
+            return np.array([ya[0] - 1, ya[1], yb[0], yb[1], 1 + yb[2] * yb[1] - yb[3] * np.tanh(yb[3] / eps)])
+        return fun, bc
+
+    def solve(eps, seed):
+        fun, bc = make(eps)
+        return solve_bvp(fun, bc, seed.x, seed.y, seed.p, rtol=1e-8, tol=1e-8)
+
+    pr = min_time_double_integrator()
+    c = continuation(solve, 1.0, 1e-3, dict(x=pr.x, y=pr.y, p=[2.5]), step=0.5, scale="log")
+    assert c.success, c.message
+    assert c.lam_values[-1] == pytest.approx(1e-3)
+    smooth = c.last
+    assert smooth.p[0] == pytest.approx(2.0, abs=1e-4)
+    # seed the exact problem: the switching point where lam_v changes sign
+    tt = np.linspace(0, 1, 2001)
+    lam_v = smooth.sol(tt)[3]
+    s = tt[np.flatnonzero(np.diff(np.sign(lam_v)))[0]]
+    res = solve_bvp(pr.fun, pr.bc, smooth.x, smooth.y, [smooth.p[0], s], switches=[1])
+    assert res.success, res.message
+    assert res.p == pytest.approx([2.0, 0.5], abs=1e-10)
