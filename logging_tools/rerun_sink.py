@@ -105,11 +105,11 @@ class RerunSink(FileSink):
         costliest part of the recording (``runs/bench_logging.py``).  The MCAP
         file keeps every iterate's states either way.
     flush_interval_s : float
-        Ask the recording to flush (non-blocking) at an iterate when this many
-        seconds have passed since the last flush; 0 flushes at every iterate.
-        A flush costs about 0.5 ms, as much as the rest of an iterate, hence the
-        interval; rerun's own batcher writes in the background meanwhile.
-        ``finish`` and ``close`` always flush, ``close`` waits until written.
+        Ask the recording to flush (non-blocking) at an iterate or finish when
+        this many seconds have passed since the last flush; 0 flushes at every
+        event.  A flush costs about 0.5 ms, as much as the rest of an iterate,
+        hence the interval; rerun's own batcher writes in the background
+        meanwhile.  ``close`` flushes and waits until everything is written.
     """
 
     format = "rrd"

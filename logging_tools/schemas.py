@@ -18,7 +18,8 @@ Arrays are ``{"dtype", "shape", "data"}`` objects (see :mod:`logging_tools.encod
 The validator implements the subset of JSON Schema used here: ``type``,
 ``properties``, ``required``, ``additionalProperties``, ``items``, ``const``,
 ``enum``, ``oneOf``, ``anyOf``, ``minimum``, ``maximum``, ``minItems``, local
-``$ref`` and ``contentEncoding: base64``.  (A full ``jsonschema`` dependency is
+``$ref`` and ``contentEncoding: base64``.  The stored schemas have their
+references inlined, so that readers without ``$ref`` support understand them.  (A full ``jsonschema`` dependency is
 not worth it for five fixed schemas.)
 """
 from __future__ import annotations
@@ -34,6 +35,7 @@ __all__ = ["SCHEMAS", "TOPICS", "LOG_LEVELS", "schema_bytes", "validate", "Schem
 _DEFS = {
     "real": {
         "description": "a float; non-finite values as the strings NaN, Infinity, -Infinity",
+        "type": ["number", "string"],
         "anyOf": [{"type": "number"}, {"enum": ["NaN", "Infinity", "-Infinity"]}],
     },
     "array": {
@@ -65,17 +67,28 @@ _DEFS = {
 }
 
 
+def _inline(node):
+    """Replace every ``{"$ref": "#/$defs/<name>"}`` by a copy of the definition."""
+    if isinstance(node, dict):
+        if "$ref" in node:
+            return _inline(copy.deepcopy(_DEFS[node["$ref"].rsplit("/", 1)[1]]))
+        return {k: _inline(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_inline(v) for v in node]
+    return node
+
+
 def _schema(title: str, description: str, properties: dict, required: list, extra=False) -> dict:
-    return {
+    """A self-contained object schema (references inlined, for readers without ``$ref`` support)."""
+    return _inline({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": title,
         "description": description,
         "type": "object",
-        "$defs": copy.deepcopy(_DEFS),
         "properties": {"run": {"type": "integer", "minimum": 0}, **properties},
         "required": ["run", *required],
         "additionalProperties": {"$ref": "#/$defs/value"} if extra else False,
-    }
+    })
 
 
 _INT = {"type": "integer", "minimum": 0}

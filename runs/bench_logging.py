@@ -1,34 +1,40 @@
 """Telemetry overhead: the same solves with sinks off and on, side by side in one run.
 
-Solve: ``shooting.engine.solve_bvp`` on a cruise stand-in with the real flight
-model (``shooting.models.eom_range_V``: states h, V, gamma, m against range,
-constant alpha and throttle as the unknown parameters, start at a trim point
-and return to its altitude and speed after 300 km; ``m`` shooting nodes), until
-the cruise TPBVP of the paper is available.  Configurations, interleaved and
-repeated (median wall time):
+Representative solve: the exact cruise TPBVP ``periodic-P1``
+(``shooting.problems.cruise_solve.solve_case``, smooth atmosphere only, seed
+cached), through ``shooting.engine.solve_bvp``.  A fast stand-in is timed too:
+``solve_bvp`` on states (h, V, gamma, m) of the flight model against range with
+constant alpha and throttle as parameters (300 km, 30 nodes; a few ms per
+evaluation, so the logging cost per evaluation weighs far more than in the
+cruise TPBVP), in single-solve sessions and 5 solves per session (as the table
+commands log); ``--quick`` runs the stand-in only.
+
+Configurations, interleaved and repeated:
 
 * ``off``             no sinks (``NullSink``)
 * ``mcap``            ``open_sinks(mcap=...)``
 * ``rrd``             ``open_sinks(rrd=...)``
 * ``both``            ``open_sinks(mcap=..., rrd=...)``: the default of the entry points
-* ``both+iterates``   ``both`` with ``rrd_iterates=True`` and ``solve_bvp(..., trajectory=True)``
+* ``both+iterates``   ``both`` with ``rrd_iterates=True`` and ``trajectory=True`` in the engine
+                      (stand-in only)
 
-Wall time and process CPU time (all threads, so rerun's background writer is
-counted) are both reported; CPU time is the steadier one on a shared machine.
-
-Each configuration is timed as ``single`` sessions (open the files, one solve,
-close) and as a ``batch`` session (``--batch`` solves into the same files, as the
-table commands do).  The fixed cost of a file (open, blueprint, close) and the
-cost per evaluation are reported separately, to extrapolate to other solves.
+Per session (open the files, the solves, close) it records the wall time, the
+process CPU time (all threads, so rerun's background writer is counted), and
+the time spent inside the sink calls on the solver's thread plus opening and
+closing the files (timed directly, hence free of the solve's run-to-run noise,
+which on a shared machine exceeds the logging cost of a long solve).  The
+overhead ratio reported against the 10 % goal is that direct time over the
+median ``off`` solve time; the wall and CPU ratios are given beside it.
 
 Also the encoding micro-benchmark behind the MCAP array format: base64 of the
 little-endian bytes against plain JSON lists (encode + decode of an (n, K) array).
 
-Writes ``runs/out/bench_logging.json``; ``--quick`` for a short run.
+Writes ``runs/out/bench_logging.json``.
 """
 from __future__ import annotations
 
 import argparse
+import collections
 import json
 import os
 import platform
@@ -47,12 +53,38 @@ from logging_tools import encoding, open_sinks  # noqa: E402
 from shooting.engine import solve_bvp  # noqa: E402
 from shooting.models import DEFAULT, eom_range_V, trim  # noqa: E402
 
-CONFIGS = ["off", "mcap", "rrd", "both", "both+iterates"]
 NAMES = ["h_m", "V_m_s", "gamma_rad", "m_kg"]
 
 
-def cruise_problem(h0=30e3, mach=8.0, R=300e3, m=30, perturb=0.05):
-    """``(args, kwargs)`` of solve_bvp for the cruise stand-in (see module docstring)."""
+class TimedSink:
+    """Forward the events to ``sink`` and add up the seconds spent in each kind of call."""
+
+    def __init__(self, sink):
+        self.sink = sink
+        self.seconds = collections.Counter()
+        self.calls = collections.Counter()
+
+    def _call(self, name, *args):
+        t0 = time.perf_counter()
+        getattr(self.sink, name)(*args)
+        self.seconds[name] += time.perf_counter() - t0
+        self.calls[name] += 1
+
+    def start(self, info):
+        self._call("start", info)
+
+    def iterate(self, record):
+        self._call("iterate", record)
+
+    def log(self, level, text):
+        self._call("log", level, text)
+
+    def finish(self, final):
+        self._call("finish", final)
+
+
+def standin_problem(h0=30e3, mach=8.0, R=300e3, m=30, perturb=0.05):
+    """``solve(sink, trajectory) -> nfev`` for the flight-model stand-in (see module docstring)."""
     tr = trim(h0, mach)
     V0, m0 = float(tr.V_m_s), DEFAULT.vehicle.mass0_kg
 
@@ -66,62 +98,79 @@ def cruise_problem(h0=30e3, mach=8.0, R=300e3, m=30, perturb=0.05):
     x = np.linspace(0.0, R, m)
     y = np.vstack([np.full(m, h0), np.full(m, V0), np.zeros(m), np.full(m, m0)])
     p = np.array([float(tr.alpha_deg), float(tr.throttle)]) * (1.0 + perturb)
-    return (fun, bc, x, y, p), {"state_names": NAMES, "x_name": "range_m", "name": "cruise_standin",
-                                "max_iter": 50}
+
+    def solve(sink, trajectory=False):
+        res = solve_bvp(fun, bc, x, y, p, sinks=sink, trajectory=trajectory, state_names=NAMES,
+                        x_name="range_m", name="cruise_standin", max_iter=50)
+        return int(res.nfev), int(res.status)
+
+    return solve
 
 
-def session(cfg: str, problem, n_solves: int, out_dir: Path):
-    """Open the files of ``cfg``, run ``n_solves`` solves, close; return (seconds, nfev, bytes)."""
-    args, kw = problem
-    mcap = out_dir / f"{cfg}.mcap" if cfg != "off" and cfg != "rrd" else None
-    rrd = out_dir / f"{cfg}.rrd" if cfg not in ("off", "mcap") else None
+def cruise_problem(case="periodic-P1"):
+    """``solve(sink, trajectory) -> nfev`` for an exact cruise case (seed prepared once)."""
+    from shooting.problems.cruise_solve import solve_case
+
+    cache: dict = {}
+
+    def solve(sink, trajectory=False):
+        r = solve_case(case, sinks=sink, both_atmospheres=False, seed_cache=cache)
+        return int(r.nfev), int(r.engine.status)
+
+    solve(None)  # the seed, outside the measurements
+    return solve
+
+
+def session(cfg, solve, n_solves, out_dir: Path) -> dict:
+    mcap = out_dir / f"{cfg}.mcap" if cfg in ("mcap", "both", "both+iterates") else None
+    rrd = out_dir / f"{cfg}.rrd" if cfg in ("rrd", "both", "both+iterates") else None
     iterates = cfg == "both+iterates"
     nfev, status = 0, set()
     c0, t0 = time.process_time(), time.perf_counter()
-    with open_sinks(mcap=mcap, rrd=rrd, name="bench", rrd_iterates=iterates) as sink:
+    cm = open_sinks(mcap=mcap, rrd=rrd, name="bench", rrd_iterates=iterates)
+    sink = cm.__enter__()
+    t_open = time.perf_counter() - t0
+    timed = TimedSink(sink)
+    try:
         for _ in range(n_solves):
-            res = solve_bvp(*args, sinks=sink, trajectory=iterates, **kw)
-            nfev += int(res.nfev)
-            status.add(int(res.status))
-    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
-    size = sum(p.stat().st_size for p in (mcap, rrd) if p is not None)
-    return dt, cpu, nfev, size, sorted(status)
+            n, st = solve(timed if cfg != "off" else None, iterates)
+            nfev += n
+            status.add(st)
+    finally:
+        t1 = time.perf_counter()
+        cm.__exit__(None, None, None)
+        t_close = time.perf_counter() - t1
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    in_sink = sum(timed.seconds.values())
+    return {"wall_s": wall, "cpu_s": cpu, "nfev": nfev, "status": sorted(status),
+            "sink_calls_s": in_sink, "open_close_s": t_open + t_close, "logging_s": in_sink + t_open + t_close,
+            "per_call_ms": {k: 1e3 * timed.seconds[k] / timed.calls[k] for k in timed.calls},
+            "file_bytes": sum(p.stat().st_size for p in (mcap, rrd) if p is not None)}
 
 
-def bench_solves(problem, repeats: int, batch: int):
-    rows = {}
+def bench(solve, configs, repeats, n_solves):
+    runs = {c: [] for c in configs}
     with tempfile.TemporaryDirectory() as tmp:
-        session("both+iterates", problem, 1, Path(tmp))  # warm-up: imports, rerun runtime, caches
-        for kind, n_solves in (("single", 1), ("batch", batch)):
-            times = {c: [] for c in CONFIGS}
-            cpus = {c: [] for c in CONFIGS}
-            info = {}
-            for _ in range(repeats):
-                for c in CONFIGS:
-                    dt, cpu, nfev, size, status = session(c, problem, n_solves, Path(tmp))
-                    times[c].append(dt)
-                    cpus[c].append(cpu)
-                    info[c] = {"nfev": nfev, "status": status, "file_bytes": size}
-            off = statistics.median(times["off"])
-            off_cpu = statistics.median(cpus["off"])
-            rows[kind] = {"solves_per_session": n_solves, "configs": {}}
-            for c in CONFIGS:
-                med, med_cpu = statistics.median(times[c]), statistics.median(cpus[c])
-                rows[kind]["configs"][c] = {
-                    "median_s": med, "times_s": times[c], "median_cpu_s": med_cpu, **info[c],
-                    "overhead_ratio": med / off - 1.0,
-                    "cpu_overhead_ratio": med_cpu / off_cpu - 1.0,
-                    "overhead_ms_per_evaluation": 1e3 * (med - off) / max(info[c]["nfev"], 1)}
-    # fixed cost per file and cost per evaluation, from the two session kinds
-    fixed = {}
-    for c in CONFIGS[1:]:
-        s, b = rows["single"]["configs"][c], rows["batch"]["configs"][c]
-        so, bo = rows["single"]["configs"]["off"], rows["batch"]["configs"]["off"]
-        extra_single, extra_batch = s["median_s"] - so["median_s"], b["median_s"] - bo["median_s"]
-        per_eval = (extra_batch - extra_single) / max(b["nfev"] - s["nfev"], 1)
-        fixed[c] = {"per_evaluation_ms": 1e3 * per_eval,
-                    "per_file_ms": 1e3 * (extra_single - per_eval * s["nfev"])}
-    return rows, fixed
+        session(configs[-1], solve, 1, Path(tmp))  # warm-up: imports, rerun runtime, caches
+        for _ in range(repeats):
+            for c in configs:
+                runs[c].append(session(c, solve, n_solves, Path(tmp)))
+    med = {c: {k: statistics.median(r[k] for r in runs[c])
+               for k in ("wall_s", "cpu_s", "logging_s", "sink_calls_s", "open_close_s")} for c in configs}
+    off_wall, off_cpu = med["off"]["wall_s"], med["off"]["cpu_s"]
+    out = {"solves_per_session": n_solves, "repeats": repeats, "configs": {}}
+    for c in configs:
+        last = runs[c][-1]
+        out["configs"][c] = {
+            **{f"median_{k}": v for k, v in med[c].items()},
+            "nfev": last["nfev"], "status": last["status"], "file_bytes": last["file_bytes"],
+            "per_call_ms": last["per_call_ms"],
+            "overhead_ratio": med[c]["logging_s"] / off_wall,
+            "wall_overhead_ratio": med[c]["wall_s"] / off_wall - 1.0,
+            "cpu_overhead_ratio": med[c]["cpu_s"] / off_cpu - 1.0,
+            "wall_s": [r["wall_s"] for r in runs[c]],
+        }
+    return out
 
 
 def bench_encoding(n: int, K: int, repeats: int):
@@ -144,43 +193,45 @@ def bench_encoding(n: int, K: int, repeats: int):
             "base64_exact": bool(back.tobytes() == arr.tobytes())}
 
 
+def _print(title, r):
+    print(f"{title} ({r['solves_per_session']} solve(s) per session, median of {r['repeats']}):")
+    for c, v in r["configs"].items():
+        print(f"  {c:14s} {v['median_wall_s'] * 1e3:9.1f} ms wall  logging {v['median_logging_s'] * 1e3:7.2f} ms "
+              f"= {100 * v['overhead_ratio']:5.2f} %  (wall {100 * v['wall_overhead_ratio']:+6.1f} %, "
+              f"CPU {100 * v['cpu_overhead_ratio']:+6.1f} %; {v['nfev']} evaluations, "
+              f"{v['file_bytes'] / 1e3:.0f} kB)")
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="fewer repeats and solves")
+    p.add_argument("--quick", action="store_true", help="the fast stand-in only")
+    p.add_argument("--repeats", type=int, default=None)
     p.add_argument("--out", default=str(ROOT / "runs" / "out" / "bench_logging.json"))
     args = p.parse_args(argv)
-    repeats, batch = (2, 3) if args.quick else (7, 10)
-    problem = cruise_problem()
-    t0 = time.perf_counter()
-    solve_bvp(*problem[0], **problem[1])
-    rows, fixed = bench_solves(problem, repeats, batch)
-    both = rows["single"]["configs"]["both"]["overhead_ratio"]
+    fast = ["off", "mcap", "rrd", "both", "both+iterates"]
     result = {
         "benchmark": "bench_logging",
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform()},
-        "problem": {"description": "cruise stand-in: shooting.models.eom_range_V, n=4, k=2, m=30, R=300 km",
-                    "first_solve_s": time.perf_counter() - t0},
-        "sessions": rows,
-        "fixed_and_per_evaluation_cost": fixed,
-        "encoding": bench_encoding(10, 2001, 20),
-        "goal": "overhead_ratio <= 0.10 at default settings ('both')",
-        "goal_met_single": bool(both <= 0.10),
-        "goal_met_batch": bool(rows["batch"]["configs"]["both"]["overhead_ratio"] <= 0.10),
+        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform(),
+                    "load_average_1min_at_start": os.getloadavg()[0]},
+        "goal": "overhead_ratio <= 0.10 at default settings (config 'both')",
     }
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(result, indent=2))
-    for kind, r in rows.items():
-        print(f"{kind} sessions ({r['solves_per_session']} solve(s) each, median of {repeats}):")
-        for c, v in r["configs"].items():
-            print(f"  {c:14s} {v['median_s'] * 1e3:8.1f} ms  overhead {100 * v['overhead_ratio']:+6.1f} % wall, "
-                  f"{100 * v['cpu_overhead_ratio']:+6.1f} % CPU  ({v['nfev']} evaluations, "
-                  f"{v['file_bytes'] / 1e3:.0f} kB)")
-    print("cost of the files:")
-    for c, v in fixed.items():
-        print(f"  {c:14s} {v['per_file_ms']:6.1f} ms per file + {v['per_evaluation_ms']:5.2f} ms per evaluation")
-    e = result["encoding"]
+    standin = standin_problem()
+    rep = args.repeats or 3
+    result["standin_single"] = bench(standin, fast, rep, 1)
+    result["standin_batch"] = bench(standin, fast, rep, 5)
+    _print("stand-in, single sessions", result["standin_single"])
+    _print("stand-in, 5 solves per session", result["standin_batch"])
+    if not args.quick:
+        cruise = cruise_problem()
+        result["cruise_P1"] = bench(cruise, ["off", "mcap", "rrd", "both"], args.repeats or 3, 1)
+        _print("cruise TPBVP periodic-P1", result["cruise_P1"])
+        result["goal_met"] = bool(result["cruise_P1"]["configs"]["both"]["overhead_ratio"] <= 0.10)
+    result["encoding"] = e = bench_encoding(10, 2001, 20)
     print(f"encoding {e['shape']}: base64 {e['base64_s'] * 1e3:.2f} ms, JSON lists {e['json_list_s'] * 1e3:.2f} ms "
           f"({e['list_over_base64']:.1f}x slower, {e['json_list_bytes'] / e['base64_bytes']:.1f}x larger)")
+    result["machine"]["load_average_1min_at_end"] = os.getloadavg()[0]
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(result, indent=2))
     print(f"wrote {args.out}")
     return 0
 
