@@ -79,6 +79,7 @@ def _best_time(calls, repeat):
 PROBLEMS = {
     "van_der_pol_mu1 (periodic)": lambda: ex.van_der_pol(1.0, m=20),
     "kepler_e0.5 (periodic)": lambda: ex.kepler(0.5, m=12),
+    "kepler_e0.5 near guess (periodic)": lambda: ex.kepler(0.5, m=12, guess="ellipse"),
     "kepler_e0 (periodic)": lambda: ex.kepler(0.0, m=12),
     "bratu_lam3": lambda: ex.bratu(3.0, m=10),
     "sturm_liouville": lambda: ex.sturm_liouville(m=10),
@@ -121,7 +122,7 @@ def bench_problem(name, make, rtols, repeat, jac=True):
             "time_ratio_scipy_over_ours": t_scipy / t_ours,
         }
         rows.append(row)
-        print(f"{name:28s} jac={'y' if jac else 'n'} rtol={rtol:.0e}  ours {t_ours * 1e3:7.2f} ms err {err:8.1e} "
+        print(f"{name:34s} jac={'y' if jac else 'n'} rtol={rtol:.0e}  ours {t_ours * 1e3:7.2f} ms err {err:8.1e} "
               f"it {res.niter:2d} nfev {res.nfev:3d} m {res.x.size:4d} | scipy tol={tol:.0e} "
               f"{t_scipy * 1e3:7.2f} ms err {serr:8.1e} it {sres.niter:2d} m {sres.x.size:5d}"
               f"{'' if matched else ' (not matched)'} | scipy/ours {t_scipy / t_ours:5.2f}")

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["Problem", "linear_sin", "sturm_liouville", "bratu", "nonlinear_bc", "van_der_pol",
-           "kepler", "VDP_PERIOD_MU1"]
+           "kepler", "kepler_ellipse", "VDP_PERIOD_MU1"]
 
 #: Van der Pol limit-cycle period at mu = 1
 VDP_PERIOD_MU1 = 6.6632868593231301896996820305
@@ -195,12 +195,24 @@ def van_der_pol(mu=1.0, m=20, guess_mu=1.0, period_guess=6.6):
                    p_exact=p_exact, extra={"mu": mu})
 
 
-def kepler(e=0.5, m=12, period_guess=6.0):
+def kepler_ellipse(e, tau):
+    """States of the Kepler ellipse (GM = a = 1) at mean anomaly ``2 pi tau`` from perihelion, (4, m)."""
+    from scipy.optimize import newton
+
+    M = 2 * np.pi * np.asarray(tau, float)
+    E = newton(lambda E: E - e * np.sin(E) - M, M, fprime=lambda E: 1 - e * np.cos(E))
+    r = 1 - e * np.cos(E)
+    b = np.sqrt(1 - e * e)
+    return np.vstack([np.cos(E) - e, b * np.sin(E), -np.sin(E) / r, b * np.cos(E) / r])
+
+
+def kepler(e=0.5, m=12, period_guess=6.0, guess="circle"):
     """Kepler ellipse (GM = 1, semi-major axis 1, eccentricity e), period exactly 2 pi.
 
     Time-scaled to [0, 1], ``p[0] = T``.  BCs: start at perihelion
     ``(1 - e, 0)`` with ``vx = 0``, energy ``-1/2``, and return to ``y = 0``
-    after one revolution.  The guess is a circle of radius ``1 - e/2``.
+    after one revolution.  The guess is a circle of radius ``1 - e/2``
+    (``guess="circle"``) or the ellipse of eccentricity ``0.9 e`` (``"ellipse"``).
     """
     def fun(x, y, p):
         T = p[0]
@@ -226,9 +238,12 @@ def kepler(e=0.5, m=12, period_guess=6.0):
         return np.array([ya[0] - (1 - e), ya[1], ya[2], energy + 0.5, yb[1]])
 
     x = np.linspace(0, 1, m)
-    r = 1 - e / 2
-    th = 2 * np.pi * x
-    w = r ** -1.5
-    y = np.vstack([r * np.cos(th), r * np.sin(th), -r * w * np.sin(th), r * w * np.cos(th)])
+    if guess == "ellipse":
+        y = kepler_ellipse(0.9 * e, x)
+    else:
+        r = 1 - e / 2
+        th = 2 * np.pi * x
+        w = r ** -1.5
+        y = np.vstack([r * np.cos(th), r * np.sin(th), -r * w * np.sin(th), r * w * np.cos(th)])
     return Problem(f"kepler_{e:g}", fun, bc, x, y, np.array([period_guess]), fun_jac, None,
                    p_exact=np.array([2 * np.pi]), extra={"e": e})
