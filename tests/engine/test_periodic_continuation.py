@@ -124,3 +124,18 @@ def test_continuation_log_scale_and_min_step():
     assert c.status == 1 and not c.success
     assert c.lam == pytest.approx(1e-3)
     assert "min_step" in c.message
+
+
+def test_van_der_pol_mu2_from_the_mu1_cycle():
+    # a poor guess (the mu = 1 cycle and period) that scipy's solve_bvp also solves
+    from scipy.integrate import solve_bvp as scipy_solve_bvp
+
+    g = ex.van_der_pol(1.0)
+    pr = ex.van_der_pol(2.0, m=2)
+    res = solve_bvp(pr.fun, pr.bc, g.x, g.y, [ex.VDP_PERIOD_MU1], fun_jac=pr.fun_jac)
+    ref = scipy_solve_bvp(pr.fun, pr.bc, g.x, g.y, [ex.VDP_PERIOD_MU1], fun_jac=pr.fun_jac, tol=1e-8,
+                          max_nodes=100000)
+    assert res.success, res.message
+    assert ref.success
+    assert res.p[0] == pytest.approx(ref.p[0], abs=1e-7)
+    assert res.p[0] == pytest.approx(7.6298744, abs=1e-6)

@@ -55,3 +55,22 @@ def test_several_sinks_get_the_same_stream(sink):
     pr = ex.bratu(1.0)
     solve_bvp(**pr.args(False), sinks=[sink, other])
     assert [k for k, _ in sink.events] == [k for k, _ in other.events]
+
+
+def test_interrupt_finishes_the_sink_and_propagates(sink):
+    import pytest
+
+    calls = {"n": 0}
+
+    def fun(x, y):
+        calls["n"] += 1
+        if calls["n"] > 5:
+            raise KeyboardInterrupt
+        return np.vstack([y[1], -y[0]])
+
+    with pytest.raises(KeyboardInterrupt):
+        solve_bvp(fun, lambda ya, yb: np.array([ya[0], yb[0] - 1.0]), np.linspace(0, 1, 4), np.zeros((2, 4)),
+                  sinks=sink)
+    kinds = [k for k, _ in sink.events]
+    assert kinds[0] == "start" and kinds[-1] == "finish"
+    assert sink.of("finish")[0]["status"] == -1
