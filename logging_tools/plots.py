@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from .replay import Recording
-from .rerun_sink import LABELS
+from .labels import LABELS, RANGE_KEY
 
 __all__ = ["plot_convergence", "plot_trajectory", "plot_recording"]
 
@@ -56,14 +56,17 @@ def plot_convergence(rec: Recording, path) -> Path:
 
 
 def _series(states: dict, names: list[str]):
+    """``x`` (the ``range_m`` array if the trajectory has one) and the named ``(K,)`` arrays."""
     x = np.asarray(states["x"], dtype=float)
     out = []
     for k, v in states.items():
         v = np.asarray(v)
-        if k not in ("x", "y") and v.shape == x.shape and v.dtype.kind in "fiu":
+        if k not in ("x", "y", RANGE_KEY) and v.shape == x.shape and v.dtype.kind in "fiu":
             out.append((k, v))
     order = {n: i for i, n in enumerate(names)}
     out.sort(key=lambda kv: order.get(kv[0], len(order)))
+    if RANGE_KEY in states:
+        x = np.asarray(states[RANGE_KEY], dtype=float)
     return x, out
 
 
@@ -85,7 +88,7 @@ def plot_trajectory(rec: Recording, path) -> Path | None:
     axes = fig.subplots(nrow, ncol, squeeze=False, sharex=True).ravel()
     for r, states in finals:
         x, series = _series(states, r.state_names)
-        xname = str(r.config.get("x_name") or "x")
+        xname = RANGE_KEY if RANGE_KEY in states else str(r.config.get("x_name") or "x")
         scale, unit = (1e-3, "km") if xname.endswith("_m") and np.nanmax(np.abs(x)) > 1e4 else (1.0, "")
         for name, v in series:
             ax = axes[names.index(name)]

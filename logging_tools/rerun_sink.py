@@ -23,9 +23,10 @@ entity                              timeline       content
 
 ``name`` is a state name from ``info["state_names"]`` (``h_m``, ``gamma_rad``, ...)
 or a further named ``(K,)`` array of the trajectory (``Mach``, ``alpha_deg``,
-``throttle``).  The ``range`` timeline is an integer sequence in metres (when
-``x_name`` ends in ``_m``; ``_s`` gives a duration timeline; otherwise the
-sample index).  The series of the two batched plots (named by a static
+``throttle``).  The ``range`` timeline is an integer sequence in metres: of
+the trajectory's ``range_m`` array when it has one (for problems whose ``x`` is
+scaled), else of ``x`` when ``x_name`` ends in ``_m``; an ``x_name`` ending in
+``_s`` gives a duration timeline, any other the sample index.  The series of the two batched plots (named by a static
 ``rr.SeriesLines``) are fixed at the first iterate of a run: blocks or keys
 that appear later are kept in the JSON record only.  A default blueprint
 (convergence, trajectory grid, log, metadata; the runs of a file overlaid in
@@ -45,17 +46,10 @@ import rerun.blueprint as rrb
 
 from . import encoding
 from ._filesink import FileSink, split_record
+from .labels import LABELS, RANGE_KEY
 from .provenance import git_revision, package_version, provenance, utc_now
 
 __all__ = ["RerunSink", "x_timeline", "LABELS"]
-
-#: view titles for common names (anything else is shown as is)
-LABELS = {
-    "h_m": "altitude h [m]", "V_m_s": "speed V [m/s]", "gamma_rad": "flight-path angle γ [rad]",
-    "gamma_deg": "flight-path angle γ [deg]", "alpha_rad": "angle of attack α [rad]",
-    "alpha_deg": "angle of attack α [deg]", "Mach": "Mach", "M": "Mach", "throttle": "throttle",
-    "m_kg": "mass [kg]", "x_m": "range [m]",
-}
 
 _LEVELS = {"debug": "DEBUG", "info": "INFO", "warning": "WARN", "warn": "WARN", "error": "ERROR",
            "critical": "CRITICAL", "fatal": "CRITICAL"}
@@ -132,35 +126,41 @@ class RerunSink(FileSink):
     def _p(self) -> str:
         return "" if self.run <= 0 else f"run_{self.run:03d}/"
 
-    def _index(self, x) -> rr.TimeColumn:
-        tl, kind = x_timeline(self.info["x_name"])
-        x = np.asarray(x, dtype=float)
+    def _index(self, states: dict) -> rr.TimeColumn:
+        """The range index of a trajectory: ``states["range_m"]`` if given, else ``x``."""
+        if RANGE_KEY in states:
+            tl, kind, x = "range", "metres", states[RANGE_KEY]
+        else:
+            (tl, kind), x = x_timeline(self.info["x_name"]), states["x"]
+        self._runs[-1]["timeline"] = tl
+        x = np.asarray(x, dtype=float).ravel()
         if kind == "metres":
             return rr.TimeColumn(tl, sequence=np.rint(x).astype(np.int64))
         if kind == "seconds":
             return rr.TimeColumn(tl, duration=x)
         return rr.TimeColumn(tl, sequence=np.arange(x.size, dtype=np.int64))
 
-    def _series(self, states: dict) -> list[tuple[str, np.ndarray, np.ndarray]]:
-        """``(name, x, values)`` for each state and further named array of a trajectory."""
+    def _series(self, states: dict) -> list[tuple[str, np.ndarray]]:
+        """``(name, values)`` for each state and further named ``(K,)`` array of a trajectory."""
         x = np.asarray(states["x"], dtype=float).ravel()
         y = np.atleast_2d(np.asarray(states["y"], dtype=float))
         names = list(self.info["state_names"]) or [f"y{i}" for i in range(y.shape[0])]
         names += [f"y{i}" for i in range(len(names), y.shape[0])]
-        out = [(names[i], x, y[i]) for i in range(y.shape[0])]
+        out = [(names[i], y[i]) for i in range(y.shape[0])]
         for k, v in states.items():
             v = np.asarray(v)
-            if k not in ("x", "y") and v.shape == x.shape and v.dtype.kind in "fiu":
-                out.append((k, x, v.astype(float)))
+            if k not in ("x", "y", RANGE_KEY) and v.shape == x.shape and v.dtype.kind in "fiu":
+                out.append((k, v.astype(float)))
         return out
 
     def _log_states(self, states: dict, leaf: str) -> None:
         run = self._runs[-1]
-        for name, x, v in self._series(states):
+        index = self._index(states)
+        for name, v in self._series(states):
             if name not in run["names"]:
                 run["names"].append(name)
             ent = f"{self._p}trajectory/{rr.escape_entity_path_part(name)}/{leaf}"
-            self._rec.send_columns(ent, indexes=[self._index(x)], columns=rr.Scalars.columns(scalars=v))
+            self._rec.send_columns(ent, indexes=[index], columns=rr.Scalars.columns(scalars=v))
 
     def _send_blueprint(self) -> None:
         self._rec.send_blueprint(_layout_blueprint(self._runs))
@@ -256,7 +256,7 @@ def _layout_blueprint(runs: list[dict]):
     entities being ``/run_<k>/...``.
     """
     prefixes = ["/" + r["prefix"] for r in runs]
-    tl = x_timeline(runs[0]["x_name"])[0]
+    tl = runs[0].get("timeline") or x_timeline(runs[0]["x_name"])[0]
     names: list[str] = []
     for r in runs:
         names += [n for n in r["names"] if n not in names]

@@ -12,7 +12,7 @@ import pytest
 from logging_tools import open_sinks
 from logging_tools.demo import solve_demo
 
-NAMES = ["h_m", "V_m_s", "gamma_rad", "α_rad", "throttle", "m_kg"]  # unicode on purpose
+from telemetry_support import NAMES
 
 
 @pytest.fixture
@@ -40,28 +40,3 @@ def rerun_cli(tmp_path_factory):
         return subprocess.run([exe, *map(str, args)], env=env, capture_output=True, text=True, timeout=60)
 
     return run
-
-
-def demo_process(tmp_path, *extra):
-    """Start ``python -m logging_tools.demo`` writing to tmp_path; return (proc, mcap, rrd, ready)."""
-    mcap, rrd, ready = tmp_path / "run.mcap", tmp_path / "run.rrd", tmp_path / "ready"
-    cmd = [sys.executable, "-m", "logging_tools.demo", "--mcap", str(mcap), "--rrd", str(rrd),
-           "--ready-file", str(ready), *map(str, extra)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            cwd=str(tmp_path))
-    return proc, mcap, rrd, ready
-
-
-def wait_for(path: Path, proc, timeout=30.0):
-    """Wait until ``path`` exists (the demo writes it once an iterate is flushed)."""
-    import time
-
-    t0 = time.monotonic()
-    while not path.exists():
-        if proc.poll() is not None:
-            raise AssertionError(f"demo exited early ({proc.returncode}): {proc.stderr.read()}")
-        if time.monotonic() - t0 > timeout:
-            proc.kill()
-            raise AssertionError("demo did not become ready")
-        time.sleep(0.02)
-    return int(path.read_text())

@@ -12,7 +12,7 @@ from logging_tools import LogTee, NullSink, add_log_arguments, default_log_paths
 from shooting.cli import main
 from shooting.errors import InputError
 
-from conftest import NAMES
+from telemetry_support import NAMES
 
 
 def test_add_log_arguments_defaults_and_none():

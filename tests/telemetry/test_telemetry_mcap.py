@@ -15,7 +15,7 @@ from logging_tools.demo import solve_demo
 from logging_tools.provenance import git_revision
 from logging_tools.schemas import TOPICS, validate
 
-from conftest import NAMES
+from telemetry_support import NAMES
 
 
 def test_round_trip_with_crc_validation_and_schemas(logged):

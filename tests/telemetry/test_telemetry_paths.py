@@ -12,7 +12,7 @@ from logging_tools import _signals
 from logging_tools.demo import solve_demo
 from logging_tools.schemas import validate
 
-from conftest import demo_process, wait_for
+from telemetry_support import demo_process, wait_for
 
 
 def _assert_valid_mcap(path):

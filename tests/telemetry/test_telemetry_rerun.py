@@ -9,7 +9,7 @@ from logging_tools import RerunSink, load, load_mcap, load_rrd
 from logging_tools.demo import solve_demo
 from logging_tools.rerun_sink import x_timeline
 
-from conftest import NAMES
+from telemetry_support import NAMES
 
 
 def _chunks(path):
@@ -107,3 +107,21 @@ def test_direct_sink_iterate_trajectories_and_timelines(tmp_path, rerun_cli):
     assert got.final["status"] == 1 and got.final["success"] is False
     assert x_timeline("range_m") == ("range", "metres")
     assert x_timeline("t_s") == ("t", "seconds") and x_timeline("tau_rad") == ("tau_rad", "index")
+
+
+def test_scaled_x_with_range_m_uses_metres(tmp_path):
+    """A problem whose x is scaled (tau = r / r_f) gives its range in metres as ``range_m``."""
+    path = tmp_path / "scaled.rrd"
+    tau = np.linspace(0.0, 1.0, 11)
+    traj = {"x": tau, "y": np.vstack([np.sin(tau), np.cos(tau)]), "range_m": 5e5 * tau, "Mach": 8 + tau}
+    sink = RerunSink(path)
+    sink.start({"solver": "s", "state_names": ["h~", "V~"], "x_name": "tau (r / r_f)"})
+    sink.iterate({"iteration": 0, "residual_norm": 1.0})
+    sink.finish({"status": 0, "success": True, "message": "ok", "niter": 1, "trajectory": traj})
+    chunks = _chunks(path)
+    assert "/trajectory/range_m/final" not in chunks  # the index, not a series
+    for name in ("h~", "Mach"):
+        ent = f"/trajectory/{rr.escape_entity_path_part(name)}/final"
+        assert np.array_equal(np.sort(_column(chunks[ent], "range")), np.rint(5e5 * tau).astype(np.int64))
+    fin = load_rrd(path).final["trajectory"]
+    assert fin["range_m"].tobytes() == traj["range_m"].tobytes() and np.array_equal(fin["h~"], traj["y"][0])
