@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["UserModel", "BoundaryConditions", "FD_STEP", "UserFunctionError"]
+__all__ = ["UserModel", "BoundaryConditions", "FD_STEP", "UserFunctionError", "fd_jacobian"]
 
 FD_STEP = np.finfo(float).eps ** (1.0 / 3.0)
 
@@ -85,6 +85,14 @@ class UserModel:
 
     def f_jac(self, x, y, p, arc):
         """Right-hand side and its Jacobians in engine layout (M first)."""
+        combined = getattr(self.fun_jac, "f_and_jac", None)
+        if combined is not None:  # f and its Jacobian from one call (e.g. time_scaled)
+            self.ncalls += 1
+            self.ncols += x.shape[0]
+            self.njac += 1
+            f, dfdy, dfdp = _user_call("fun_jac", combined, *_args(self.multiarc, self.k, x, y, p, arc))
+            return (np.asarray(f, float), np.asarray(dfdy, float).transpose(2, 0, 1),
+                    np.asarray(dfdp, float).reshape(self.n, self.k, -1).transpose(2, 0, 1))
         if self.fun_jac is not None:
             f = self._call(x, y, p, arc)
             self.njac += 1
@@ -100,30 +108,40 @@ class UserModel:
 
     def f_jac_fd(self, x, y, p, arc):
         """Central-difference ``f``, ``df_dy``, ``df_dp`` (one call for f and df_dy)."""
-        n, M = y.shape
-        d = FD_STEP * np.maximum(1.0, np.abs(y))  # (n, M)
-        yb = np.empty((n, 2 * n + 1, M))
-        yb[:] = y[:, None, :]
-        i = np.arange(n)
-        yb[i, 1 + i, :] += d
-        yb[i, 1 + n + i, :] -= d
-        dd = yb[i, 1 + i, :] - yb[i, 1 + n + i, :]  # exactly representable steps, (n, M)
-        xb = np.broadcast_to(x, (2 * n + 1, M)).reshape(-1)
-        ab = np.broadcast_to(arc, (2 * n + 1, M)).reshape(-1)
-        fb = self._call(xb, yb.reshape(n, -1), p, ab).reshape(n, 2 * n + 1, M)
-        f = fb[:, 0, :]
-        dfdy = (fb[:, 1:n + 1, :] - fb[:, n + 1:, :]) / dd[None, :, :]  # (n, n, M)
-        dfdp = np.zeros((M, n, self.k))
-        for q in self.p_free:
-            dq = FD_STEP * max(1.0, abs(p[q]))
-            pp = p.copy()
-            pp[q] += dq
-            fp = self._call(x, y, pp, arc)
-            pm = p.copy()
-            pm[q] -= dq
-            fm = self._call(x, y, pm, arc)
-            dfdp[:, :, q] = ((fp - fm) / (pp[q] - pm[q])).T
-        return f, np.moveaxis(dfdy, 2, 0), dfdp
+        f, dfdy, dfdp = fd_jacobian(self._call, x, y, p, arc, self.p_free)
+        return f, dfdy.transpose(2, 0, 1), dfdp.transpose(2, 0, 1)
+
+
+def fd_jacobian(call, x, y, p, arc, p_free):
+    """``f`` (n, M), ``df_dy`` (n, n, M), ``df_dp`` (n, k, M) by central differences.
+
+    ``call(x, y, p, arc) -> (n, cols)``.  ``f`` and ``df_dy`` come from one call on
+    ``(1 + 2 n) M`` columns (step ``eps^(1/3) max(1, |y|)``); each parameter in
+    ``p_free`` costs two calls on ``M`` columns (the others get zero columns).
+    """
+    n, M = y.shape
+    d = FD_STEP * np.maximum(1.0, np.abs(y))  # (n, M)
+    yb = np.empty((n, 2 * n + 1, M))
+    yb[:] = y[:, None, :]
+    i = np.arange(n)
+    yb[i, 1 + i, :] += d
+    yb[i, 1 + n + i, :] -= d
+    dd = yb[i, 1 + i, :] - yb[i, 1 + n + i, :]  # exactly representable steps, (n, M)
+    xb = np.broadcast_to(x, (2 * n + 1, M)).reshape(-1)
+    ab = np.broadcast_to(arc, (2 * n + 1, M)).reshape(-1) if arc is not None else None
+    fb = np.asarray(call(xb, yb.reshape(n, -1), p, ab), float).reshape(n, 2 * n + 1, M)
+    f = fb[:, 0, :]
+    dfdy = (fb[:, 1:n + 1, :] - fb[:, n + 1:, :]) / dd[None, :, :]
+    dfdp = np.zeros((n, np.size(p), M))
+    for q in p_free:
+        dq = FD_STEP * max(1.0, abs(p[q]))
+        pp = np.array(p, float)
+        pp[q] += dq
+        pm = np.array(p, float)
+        pm[q] -= dq
+        dfdp[:, q, :] = (np.asarray(call(x, y, pp, arc), float) - np.asarray(call(x, y, pm, arc), float)) \
+            / (pp[q] - pm[q])
+    return f, dfdy, dfdp
 
 
 class BoundaryConditions:

@@ -31,63 +31,80 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ._model import fd_jacobian
 from ._result import BVPResult
 from .solver import solve_bvp
 
 __all__ = ["time_scaled", "solve_periodic", "phase_condition"]
 
 
-def time_scaled(fun, fun_jac=None, *, t0=0.0, autonomous=True, dt=1e-6):
+def time_scaled(fun, fun_jac=None, *, t0=0.0, autonomous=True, p_free=None, dt=1e-6):
     """Scale ``f(t, y[, p[, arc]])`` on ``[t0, t0 + T]`` to ``[0, 1]`` with ``T = q[-1]``.
 
     Parameters
     ----------
     fun : callable
         ``fun(t, y)``, ``fun(t, y, p)`` or ``fun(t, y, p, arc)`` in scipy's
-        vectorized convention (``p`` is passed only when non-empty, ``arc``
-        only when the engine passes it: multi-arc problems).
+        vectorized convention (``p = q[:-1]`` is passed only when non-empty,
+        ``arc`` only when the engine passes it: multi-arc problems).
     fun_jac : callable, optional
-        ``fun_jac`` of ``fun`` with scipy's shapes.
+        ``fun_jac`` of ``fun`` with scipy's shapes.  Without it the returned
+        Jacobian differentiates ``fun`` itself: ``f`` and ``df_dy`` from one
+        vectorized call (central differences), ``df_dT = f`` exactly.
     t0 : float
         Start of the physical interval.
     autonomous : bool
         ``f`` does not depend on ``t``.  Otherwise ``df/dT`` contains
         ``tau f_t``, ``f_t`` by a central difference of step ``dt``.
+    p_free : sequence of int, optional
+        Indices into ``p = q[:-1]`` that ``fun`` depends on (default all);
+        switching points of multi-arc problems should be left out, they cost
+        two calls per stage each otherwise.
 
     Returns
     -------
     fun_s, fun_jac_s : callable
         ``fun_s(tau, y, q[, arc]) = T f(t0 + T tau, y, q[:-1][, arc])`` and its
-        Jacobian ``(df_dy (n, n, m), df_dq (n, k + 1, m))`` (None when
-        ``fun_jac`` is None: the engine then differentiates ``fun_s``).
+        Jacobian ``(df_dy (n, n, m), df_dq (n, k + 1, m))``.  ``fun_jac_s.f_and_jac``
+        returns ``(f, df_dy, df_dq)`` from one evaluation; ``solve_bvp`` uses it.
     """
-    def call(fn, t, y, p, arc):
+    def dispatch(fn, t, y, p, arc):
         if arc:
             return fn(t, y, p, *arc)
         return fn(t, y, p) if p.size else fn(t, y)
 
+    def call(fn, t, y, p, arc):
+        return np.asarray(dispatch(fn, t, y, p, arc), float)
+
     def fun_s(tau, y, q, *arc):
         T = q[-1]
-        return T * np.asarray(call(fun, t0 + T * tau, y, q[:-1], arc), float)
+        return T * call(fun, t0 + T * tau, y, q[:-1], arc)
 
-    if fun_jac is None:
-        return fun_s, None
-
-    def fun_jac_s(tau, y, q, *arc):
+    def f_and_jac(tau, y, q, *arc):
         T, p = q[-1], q[:-1]
         t = t0 + T * tau
-        out = call(fun_jac, t, y, p, arc)
-        if p.size:
-            J, Jp = (np.asarray(o, float) for o in out)
+        if fun_jac is None:
+            free = range(p.size) if p_free is None else p_free
+            a = arc[0] if arc else None
+            f, J, Jp = fd_jacobian(lambda t_, y_, p_, a_: call(fun, t_, y_, p_, () if a_ is None else (a_,)),
+                                   t, y, p, a, free)
         else:
-            J, Jp = np.asarray(out, float), np.zeros((y.shape[0], 0, y.shape[1]))
-        f = np.asarray(call(fun, t, y, p, arc), float)
+            out = dispatch(fun_jac, t, y, p, arc)
+            if p.size or arc:
+                J, Jp = np.asarray(out[0], float), np.asarray(out[1], float)
+            else:
+                J, Jp = np.asarray(out, float), np.zeros((y.shape[0], 0, y.shape[1]))
+            f = call(fun, t, y, p, arc)
+        dT = f
         if not autonomous:
-            f_t = (np.asarray(call(fun, t + dt, y, p, arc), float)
-                   - np.asarray(call(fun, t - dt, y, p, arc), float)) / (2 * dt)
-            f = f + T * tau * f_t
-        return T * J, np.concatenate([T * Jp, f[:, None, :]], axis=1)
+            dT = f + T * tau * (call(fun, t + dt, y, p, arc) - call(fun, t - dt, y, p, arc)) / (2 * dt)
+        return T * f, T * J, np.concatenate([T * Jp, dT[:, None, :]], axis=1)
 
+    def fun_jac_s(tau, y, q, *arc):
+        _, J, Jq = f_and_jac(tau, y, q, *arc)
+        return J, Jq
+
+    fun_jac_s.f_and_jac = f_and_jac
     return fun_s, fun_jac_s
 
 

@@ -83,6 +83,28 @@ def test_time_scaled_nonautonomous_jacobian():
     assert np.allclose(dq[:, 0, :], fd, rtol=1e-7)
 
 
+def test_time_scaled_fd_jacobian_matches_analytic():
+    def fun(t, y, p):
+        return np.vstack([y[1], p[0] * (1 - y[0] ** 2) * y[1] - y[0]])
+
+    def jac(t, y, p):
+        J = np.zeros((2, 2, y.shape[1]))
+        J[0, 1] = 1
+        J[1, 0] = -2 * p[0] * y[0] * y[1] - 1
+        J[1, 1] = p[0] * (1 - y[0] ** 2)
+        return J, np.vstack([np.zeros_like(y[0]), (1 - y[0] ** 2) * y[1]])[:, None, :]
+
+    tau = np.linspace(0, 1, 5)
+    y = np.vstack([np.cos(tau), np.sin(3 * tau)])
+    q = np.array([1.3, 6.5])
+    _, ja = time_scaled(fun, jac)
+    _, jf = time_scaled(fun)
+    for a, b in zip(ja(tau, y, q), jf(tau, y, q)):
+        assert np.allclose(a, b, rtol=1e-8, atol=1e-9)
+    f, J, Jq = jf.f_and_jac(tau, y, q)
+    assert np.allclose(f, 6.5 * fun(tau, y, q[:1]))
+
+
 def test_continuation_van_der_pol_to_mu_10():
     g = ex.van_der_pol(1.0)
 
