@@ -17,6 +17,7 @@ from __future__ import annotations
 import io
 import os
 import struct
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -334,10 +335,13 @@ def load_rrd(path) -> Recording:
     if not p.is_file():
         raise _input_error(p, "no such file", "an existing .rrd file")
     try:
-        chunks = RrdReader(p).stream().to_chunks()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            chunks = RrdReader(p).stream().to_chunks()
     except Exception as exc:  # noqa: BLE001 - the reader raises several binding-level types
         raise _input_error(p, f"unreadable rerun file: {exc}".splitlines()[0],
                            "a .rrd file written by logging_tools") from None
+    footer = not any("footer" in str(w.message).lower() for w in caught)
     runs: dict[int, Run] = {}
     metadata: dict[str, Any] = {}
     rows = []  # (order key, topic, json text)
@@ -377,7 +381,17 @@ def load_rrd(path) -> Recording:
                            "a .rrd file written by logging_tools")
     first = runs[min(runs)].config
     metadata["package"] = {k: first.get(k) for k in ("package", "version", "git_revision", "git_dirty")}
-    return _recording(p, "rrd", runs, metadata)
+    out = _recording(p, "rrd", runs, metadata)
+    unfinished = [r.index for r in out.runs if r.final is None]
+    if not footer or unfinished:
+        out.complete = False
+        iters = [r.records[-1]["iteration"] for r in out.runs if r.records]
+        out.warning = (f"{p}: incomplete rerun recording (writer killed?): "
+                       f"{'no footer; ' if not footer else ''}"
+                       f"{f'last recorded iteration {iters[-1]}' if iters else 'no iterate recorded'}; "
+                       + (f"run(s) {unfinished} have no final record" if unfinished
+                          else "every run has its final record"))
+    return out
 
 
 # ---------------------------------------------------------------------------------------- JSON

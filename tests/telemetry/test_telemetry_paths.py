@@ -80,8 +80,8 @@ def test_several_solves_in_one_file_are_runs(tmp_path):
 
 
 def test_sigkill_mid_run_leaves_recoverable_iterates(tmp_path):
-    proc, mcap, _, ready = demo_process(tmp_path, "--tol", 0, "--max-iter", 400, "--delay", 0.02,
-                                        "--ready-after", 3)
+    proc, mcap, rrd, ready = demo_process(tmp_path, "--tol", 0, "--max-iter", 400, "--delay", 0.02,
+                                          "--ready-after", 3)
     flushed = wait_for(ready, proc)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
@@ -95,6 +95,15 @@ def test_sigkill_mid_run_leaves_recoverable_iterates(tmp_path):
     from shooting.cli import main
 
     assert main(["replay", str(mcap), "--json"]) == 0
+    # the rerun recording of a killed writer has no footer: read what is there, say so
+    from shooting.errors import InputError
+
+    try:
+        part = load(rrd)
+    except InputError as exc:  # killed before rerun's batcher wrote anything
+        assert str(rrd) in str(exc)
+    else:
+        assert not part.complete and "no footer" in part.warning
 
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
