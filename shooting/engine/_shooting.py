@@ -180,8 +180,6 @@ class Shooting:
         self.rtol, self.atol, self.max_steps = rtol, atol, max_steps
         self.warm = None  # per-segment warm-start steps
         self.step_cap = None  # a lower step limit for trial evaluations
-        self.nfev = 0
-        self.njev = 0
 
     # -- layout -------------------------------------------------------------
     @property
@@ -197,7 +195,6 @@ class Shooting:
 
     def with_geometry(self, geom):
         new = Shooting(self.model, self.bc, geom, self.n, self.k, self.rtol, self.atol, self.max_steps)
-        new.nfev, new.njev = self.nfev, self.njev
         return new
 
     # -- integration --------------------------------------------------------
@@ -254,8 +251,6 @@ class Shooting:
         x = self.geom.x(p)
         ev.x = x
         arc = self.geom.seg_arc
-        self.nfev += 1
-        self.njev += bool(jac)
         with np.errstate(all="ignore"):
             res = self.flow(Y[:, :-1].T, x[:-1], x[1:], p, arc, sens=jac, warm=self.warm)
         if res.failure != _rk.OK:

@@ -512,7 +512,8 @@ def _finish_result(out, record, model, bcs):
     res = BVPResult(
         sol=sol, x=x, y=Y, yp=yp, p=p.copy() if sh.k else None, status=out.status,
         message=message_for(out.status, out.detail), success=out.status == 0, niter=out.niter,
-        nfev=sh.nfev, njev=sh.njev, nfun=model.ncalls, residual_norm=float(np.hypot(nc, nb)),
+        nfev=record.count, njev=sum(h["jacobian"] for h in record.history), nfun=model.ncalls,
+        residual_norm=float(np.hypot(nc, nb)),
         continuity_norm=nc, boundary_norm=nb, history=record.history,
         status_name=STATUS_NAMES[out.status],
     )
