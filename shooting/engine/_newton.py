@@ -30,7 +30,7 @@ class NewtonOptions:
     bc_tol: float = 1e-8
     max_iter: int = 50
     max_nodes: int = 1000
-    max_growth: float = 1e6
+    max_growth: float = 1e4
     refine: bool = True
     lam_min: float = 1e-4
     theta_reuse: float = 0.1

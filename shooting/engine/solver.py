@@ -285,7 +285,7 @@ def _switch_limiter(sh, z, dz, lam):
 # ---------------------------------------------------------------------------
 def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-10, max_nodes=1000,
               verbose=0, bc_tol=None, *, method="newton", rtol=1e-10, atol=1e-12, max_iter=50,
-              max_steps=10000, switches=None, refine=True, max_growth=1e6, steps_per_segment=1.0,
+              max_steps=10000, switches=None, refine=True, max_growth=1e4, steps_per_segment=1.0,
               reuse_jacobian=True, root_options=None,
               sinks=None, trajectory=False, state_names=None, x_name="x", name=None,
               problem_info=None, model=None):

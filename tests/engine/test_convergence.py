@@ -57,3 +57,35 @@ def test_kepler_period(e, jac):
     # periodic: back at perihelion after one period
     assert np.abs(res.y[:, -1] - res.y[:, 0]).max() < 1e-8
     assert res.y[0, 0] == pytest.approx(1 - e, abs=1e-12)
+
+
+def _unstable(k=10.0):
+    """``y'' = k^2 y`` on [0, 1], ``y(0) = y(1) = 1``: ``y = cosh(k (x - 1/2)) / cosh(k / 2)``."""
+    def fun(x, y):
+        return np.vstack([y[1], k * k * y[0]])
+
+    def bc(ya, yb):
+        return np.array([ya[0] - 1, yb[0] - 1])
+
+    def exact(x):
+        return np.vstack([np.cosh(k * (x - 0.5)), k * np.sinh(k * (x - 0.5))]) / np.cosh(k / 2)
+    return fun, bc, exact
+
+
+def test_ill_conditioned_segments_are_split():
+    fun, bc, exact = _unstable(12.0)
+    x = np.array([0.0, 1.0])  # one segment: ||Phi|| ~ e^12 > max_growth
+    res = solve_bvp(fun, bc, x, np.ones((2, 2)), steps_per_segment=None)
+    assert res.success, res.message
+    assert res.x.size > 2
+    xx = np.linspace(0, 1, 101)
+    assert np.abs(res.sol(xx) - exact(xx)).max() < 1e-8
+
+
+def test_refine_false_keeps_the_nodes():
+    fun, bc, exact = _unstable(3.0)
+    x = np.linspace(0, 1, 4)
+    res = solve_bvp(fun, bc, x, np.ones((2, 4)), refine=False)
+    assert res.success
+    assert np.array_equal(res.x, x)
+    assert np.abs(res.sol(x) - exact(x)).max() < 1e-9
