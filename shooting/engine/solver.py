@@ -455,8 +455,9 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
         else:
             out = _root_solve(sh, z0, method, opts, record, root_options)
         result = _finish_result(out, record, sh.model, bcs)
-    except KeyboardInterrupt:
-        sink.finish({"status": -1, "success": False, "message": "interrupted", "niter": 0})
+    except (KeyboardInterrupt, SystemExit) as exc:  # SIGINT, SIGTERM (logging_tools.Terminated)
+        sink.finish({"status": -1, "success": False, "message": f"interrupted ({type(exc).__name__})",
+                     "niter": record.niter})
         raise
     except BaseException as exc:
         sink.finish({"status": -2, "success": False, "message": f"internal error: {exc!r}", "niter": 0})

@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 from shooting.engine import examples as ex
 from shooting.engine import solve_bvp
 
-from conftest import max_error
+from engine_support import max_error
 
 EXACT = [ex.linear_sin, ex.sturm_liouville, lambda: ex.bratu(1.0), lambda: ex.bratu(3.0), ex.nonlinear_bc]
 

@@ -49,7 +49,7 @@ def test_finish_on_failure(sink):
 
 
 def test_several_sinks_get_the_same_stream(sink):
-    from conftest import RecordingSink
+    from engine_support import RecordingSink
 
     other = RecordingSink()
     pr = ex.bratu(1.0)

@@ -1,0 +1,30 @@
+"""Helpers shared by the engine tests (a uniquely named module: conftest names clash across folders)."""
+import numpy as np
+
+
+class RecordingSink:
+    """Keeps every telemetry event in memory (start, iterate, log, finish)."""
+
+    def __init__(self):
+        self.events = []
+
+    def start(self, info):
+        self.events.append(("start", dict(info)))
+
+    def iterate(self, record):
+        self.events.append(("iterate", dict(record)))
+
+    def log(self, level, text):
+        self.events.append(("log", (level, text)))
+
+    def finish(self, final):
+        self.events.append(("finish", dict(final)))
+
+    def of(self, kind):
+        return [payload for k, payload in self.events if k == kind]
+
+
+def max_error(res, problem, npts=201):
+    """Max-norm error of the dense output against the exact solution."""
+    xx = np.linspace(problem.x[0], problem.x[-1], npts)
+    return float(np.abs(res.sol(xx) - problem.exact(xx)).max())
