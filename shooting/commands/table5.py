@@ -241,7 +241,22 @@ def _parse_envelope(items):
         except ValueError:
             raise InputError("--bound", f"cannot read {it!r}", "NAME=LO:HI, e.g. M0=6:15.5") from None
         env[name.strip()] = (lo, hi)
+    try:
+        pz.envelope_for("P1", {}, env)
+    except InputError as exc:  # name the flag the user typed
+        raise InputError(f"--bound {exc.field.removeprefix('envelope').strip()}".strip(), exc.problem,
+                         exc.allowed) from None
     return env
+
+
+def _parse_cases(text):
+    cases = [c.strip().upper() for c in text.split(",") if c.strip()]
+    if not cases:
+        raise InputError("--cases", f"no case in {text!r}", "a comma-separated subset of " + ",".join(CASES))
+    for c in cases:
+        if c not in CASES:
+            raise InputError("--cases", f"unknown case {c!r}", "a comma-separated subset of " + ",".join(CASES))
+    return cases
 
 
 def register(sub):
@@ -266,9 +281,9 @@ def register(sub):
 def run(args) -> int:
     cfg = model_from_args(args)
     if args.maxiter < 1:
-        raise InputError("--maxiter", f"{args.maxiter}", ">= 1")
+        raise InputError("--maxiter", f"{args.maxiter} is out of range", "an integer >= 1")
     env = _parse_envelope(args.bound)
-    cases = [c.strip() for c in args.cases.split(",") if c.strip()]
+    cases = _parse_cases(args.cases)
     progress = None if args.quiet else sys.stderr
     with logging_tools.open_sinks(mcap=args.mcap, rrd=args.rrd, name="table5") as sink:
         res = table5_results(cfg, cases=cases, envelope=env, sinks=sink, progress=progress, maxiter=args.maxiter)

@@ -28,7 +28,7 @@ from .cases import case_config, case_spec
 from .param_eval import FREE, NAMES, STATE_NAMES, as_params, evaluate_batch, params_dict
 from .param_eval import _kink_levels, published_params, trajectory
 
-__all__ = ["DEFAULT_ENVELOPE", "REPAIR_VARIABLE", "envelope_for", "format_envelope", "repair",
+__all__ = ["DEFAULT_ENVELOPE", "ENVELOPE_LIMITS", "REPAIR_VARIABLE", "envelope_for", "format_envelope", "repair",
            "optimize", "ParamOptResult", "kkt", "kink_test", "check_optimum"]
 
 _I = {n: i for i, n in enumerate(NAMES)}
@@ -62,14 +62,35 @@ _SLSQP = {0: "optimization terminated successfully", 1: "function evaluation req
           8: "positive directional derivative for linesearch", 9: "iteration limit reached"}
 
 
+#: Where an envelope bound may lie at all: the model's validity (altitudes inside the
+#: 0-86 km of the 1976 atmosphere, Mach >= 6 of the fits, a positive period).  A bound
+#: outside these limits is an input error, not a failed optimization.
+ENVELOPE_LIMITS = {
+    "h_a_m": (-86_000.0, 86_000.0),
+    "h_b_m": (-86_000.0, 86_000.0),
+    "h_c_m": (0.0, 86_000.0),
+    "r_f_m": (1_000.0, 20_000_000.0),
+    "M0": (6.0, 40.0),
+    "eta": (-50.0, 50.0),
+}
+
+
 def envelope_for(case: str, params: dict, envelope: dict | None = None) -> dict:
-    """The envelope of ``case``: :data:`DEFAULT_ENVELOPE` overridden by ``envelope``."""
+    """The envelope of ``case``: :data:`DEFAULT_ENVELOPE` overridden by ``envelope``.
+
+    Raises :class:`~shooting.errors.InputError` for an unknown variable, bounds that are not
+    finite with lo < hi, or bounds outside :data:`ENVELOPE_LIMITS`.
+    """
     env = {**DEFAULT_ENVELOPE, **(envelope or {})}
     for k, (lo, hi) in env.items():
         if k not in DEFAULT_ENVELOPE:
             raise InputError("envelope", f"unknown variable {k!r}", ", ".join(DEFAULT_ENVELOPE))
         if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
             raise InputError(f"envelope {k}", f"bounds ({lo:g}, {hi:g})", "finite lo < hi")
+        a, b = ENVELOPE_LIMITS[k]
+        if lo < a or hi > b:
+            raise InputError(f"envelope {k}", f"bounds ({lo:g}, {hi:g}) outside the model's range",
+                             f"{a:g} <= lo < hi <= {b:g}")
     return env
 
 
@@ -262,6 +283,9 @@ def kkt(pb: _Problem, x, active_tol=1e-7, kink=False):
         e[i] = -1.0 if upper else 1.0
         rows.append(T.T @ e), names.append(pb.bound_name(i, upper)), ineq.append(True)
     A = np.array(rows)
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(G[0]))):  # e.g. a point outside the model
+        return dict(residual=float("inf"), grad_norm=float("inf"), multipliers={n: float("nan") for n in names},
+                    sign_ok=False, active=names[1:] + (["h(0) on an atmosphere layer boundary"] if kink else []))
     lam, *_ = np.linalg.lstsq(A.T, G[0], rcond=None)
     res = G[0] - A.T @ lam
     scale = max(1.0, float(np.max(np.abs(G[0]))))

@@ -129,3 +129,40 @@ def test_table5_json_keys_and_paper_reference():
 def test_table5_bad_bound_exits_2(capsys):
     assert main(["table5", "--bound", "M0=six", "--no-out", "--quiet"]) == 2
     assert "--bound" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bound", [{"h_c_m": (-1e9, 1e9)}, {"M0": (3.0, 15.0)}, {"r_f_m": (-1.0, 1e6)},
+                                   {"h_a_m": (0.0, 1e6)}])
+def test_envelope_outside_model_range_is_input_error(bound):
+    """Bounds outside the model's validity (0-86 km, Mach >= 6, r_f > 0) are rejected up front."""
+    with pytest.raises(InputError, match="outside the model's range"):
+        pz.envelope_for("P1", {}, bound)
+
+
+def test_kkt_of_non_finite_gradients_reports_failure(monkeypatch):
+    """A point where the model gives NaN gradients yields an infinite KKT residual, no exception."""
+    from shooting.problems import param_opt
+    p = SEEDS["P1"]["envelope"]
+    env = pz.envelope_for("P1", p)
+    pb = param_opt._Problem("P1", p, pz.FREE["P1"], env, None, {}, 1e-5)
+    x = np.clip(pb.x_of(param_opt.as_params(p)[0]), 0.0, 1.0)
+    good = param_opt.kkt(pb, x)
+    assert np.isfinite(good["residual"])
+    monkeypatch.setattr(pb, "gradients", lambda x, D=None: np.full((4, x.size), np.nan))
+    bad = param_opt.kkt(pb, x)
+    assert bad["residual"] == np.inf and not bad["sign_ok"]
+
+
+@pytest.mark.parametrize("args,field", [
+    (["--bound", "h_c_m=-1e9:1e9"], "--bound h_c_m"),
+    (["--bound", "M0=16:6"], "--bound M0"),
+    (["--bound", "foo=1:2"], "--bound"),
+    (["--bound", "M0=6"], "--bound"),
+    (["--cases", ","], "--cases"),
+    (["--cases", "P1,P9"], "--cases"),
+    (["--maxiter", "0"], "--maxiter"),
+])
+def test_table5_bad_input_one_line_with_range(args, field, capsys):
+    assert main(["table5", *args, "--no-out", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and field in err and "(allowed:" in err, err
