@@ -35,19 +35,30 @@ def test_steady_json():
     assert all(r["within"] in (True, None) for r in d["comparison"])
 
 
-@pytest.mark.parametrize("args,field", [
-    (("trim", "--h", "42600", "--mach", "5.5"), "--mach"),
-    (("trim", "--h", "90000", "--mach", "10"), "--h"),
-    (("trim", "--h", "-5", "--mach", "10"), "--h"),
-    (("trim", "--h", "abc", "--mach", "10"), "--h"),
-    (("trim", "--h", "40000", "--mach", "10", "--isp", "-1"), "isp"),
-    (("trim", "--h", "40000", "--mach", "10", "--bogus"), "--bogus"),
-    (("steady", "--case", "P9"), "--case"),
+@pytest.mark.parametrize("args,field,allowed", [
+    (("trim", "--h", "42600", "--mach", "5.5"), "--mach", "[6, 40]"),
+    (("trim", "--h", "42600", "--mach", "nan"), "--mach", "[6, 40]"),
+    (("trim", "--h", "42600", "--mach", "six"), "--mach", "[6, 40]"),
+    (("trim", "--h", "90000", "--mach", "10"), "--h", "[0, 86000] m"),
+    (("trim", "--h", "-5", "--mach", "10"), "--h", "[0, 86000] m"),
+    (("trim", "--h", "abc", "--mach", "10"), "--h", "[0, 86000] m"),
+    (("trim", "--h", "40000", "--mach", "10", "--mass", "-3"), "--mass", "(0, inf] kg"),
+    (("trim", "--h", "40000", "--mach", "10", "--isp", "-1"), "--isp", "(0, 100000] s"),
+    (("trim", "--h", "40000", "--mach", "10", "--isp", "abc"), "--isp", "(0, 100000] s"),
+    (("trim", "--h", "40000", "--mach", "10", "--R0", "1"), "--R0", "[100000, 1e+09] m"),
+    (("steady", "--case", "P1", "--a-const", "0"), "--a-const", "(0, 10000] m/s"),
+    (("trim", "--h", "40000", "--mach", "10", "--gravity", "flat"), "--gravity", "constant"),
+    (("trim", "--h", "40000", "--mach", "10", "--bogus"), "--bogus", None),
+    (("trim", "--h", "40000"), "--mach", None),
+    (("steady", "--case", "P9"), "--case", "P5"),
 ])
-def test_bad_input(args, field):
+def test_bad_input(args, field, allowed):
+    """One line naming the field and (for values) its allowed range; exit code 2, no traceback."""
     rc, out, err = run(*args)
     assert rc == 2
     assert "Traceback" not in err
     lines = [l for l in err.strip().splitlines() if l.strip()]
     assert len(lines) == 1, err
     assert field in lines[0]
+    if allowed is not None:
+        assert allowed in lines[0], lines[0]

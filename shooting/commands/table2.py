@@ -21,6 +21,7 @@ from logging_tools import add_log_arguments, open_sinks
 from ..errors import check_range
 from ..problems import smd
 from ..problems.paper_smd import TABLE2, TABLE2_COLUMN_LABELS, TABLE2_COST_RTOL, TABLE2_SOURCE
+from ._common import number
 
 __all__ = ["register", "run", "table2_results", "write_outputs", "format_results"]
 
@@ -347,7 +348,7 @@ def write_outputs(res: dict, out_dir: str) -> list[str]:
 def register(sub):
     p = sub.add_parser("table2", help="spring-mass-damper example: paper's Table 2 beside ours, Figs. 2-3",
                        description=__doc__.splitlines()[0])
-    p.add_argument("--zeta", type=float, default=0.10, help="damping ratio, 0 <= zeta < 1 (default 0.10)")
+    p.add_argument("--zeta", type=number("[0, 1)"), default=0.10, help="damping ratio, 0 <= zeta < 1 (default 0.10)")
     p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
                    help=f"output directory for JSON, CSV and Figs. 2-3 (default {DEFAULT_OUT})")
     p.add_argument("--no-out", action="store_true", help="write no files")
@@ -358,7 +359,7 @@ def register(sub):
 
 
 def run(args) -> int:
-    zeta = float(check_range("zeta", args.zeta, 0.0, 1.0, hi_open=True))
+    zeta = float(check_range("--zeta", args.zeta, 0.0, 1.0, hi_open=True))
     progress = None if args.quiet else sys.stderr
     with open_sinks(mcap=args.mcap, rrd=args.rrd, name="table2") as sink:
         res = table2_results(zeta, sinks=sink, progress=progress)

@@ -20,7 +20,7 @@ import logging_tools
 from ..errors import InputError
 from ..problems import parameterized as pz
 from ..problems.cases import CASES
-from ._common import add_model_arguments, dumps, format_table, model_from_args
+from ._common import add_model_arguments, dumps, format_table, model_from_args, number
 
 __all__ = ["register", "run", "table5_results", "format_results", "write_outputs"]
 
@@ -271,7 +271,7 @@ def register(sub):
     p.add_argument("--bound", action="append", metavar="NAME=LO:HI",
                    help="override an envelope bound (repeatable), e.g. --bound M0=6:15.5; defaults: "
                         + "; ".join(f"{k} [{lo:g}, {hi:g}]" for k, (lo, hi) in pz.DEFAULT_ENVELOPE.items()))
-    p.add_argument("--maxiter", type=int, default=100, help="SLSQP iterations per optimization, at most (default 100)")
+    p.add_argument("--maxiter", type=number("an integer >= 1", int), default=100, help="SLSQP iterations per optimization, at most (default 100)")
     p.add_argument("--quiet", action="store_true", help="no progress display on stderr")
     add_model_arguments(p)
     logging_tools.add_log_arguments(p)

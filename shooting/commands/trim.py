@@ -3,16 +3,16 @@ from __future__ import annotations
 
 from ..errors import check_range
 from ..models.steady import trim
-from ._common import add_model_arguments, format_table, model_from_args, print_json
+from ._common import add_model_arguments, format_table, model_from_args, number, print_json
 
 
 def register(sub):
     p = sub.add_parser("trim", help="trim level flight at altitude h and Mach M",
                        description="Trim of level flight (gamma = 0, Eqs. 25-26): alpha, throttle, L/D, "
                                    "heating (Eq. 38), load factor (Eq. 37), fuel per range (Eq. 40).")
-    p.add_argument("--h", type=float, required=True, metavar="METRES", help="geometric altitude, 0-86,000 m")
-    p.add_argument("--mach", type=float, required=True, metavar="M", help="Mach number, >= 6")
-    p.add_argument("--mass", type=float, metavar="KG", help="vehicle mass, kg (default 89,930)")
+    p.add_argument("--h", type=number("[0, 86000] m"), required=True, metavar="METRES", help="geometric altitude, 0-86,000 m")
+    p.add_argument("--mach", type=number("[6, 40]"), required=True, metavar="M", help="Mach number, >= 6")
+    p.add_argument("--mass", type=number("(0, inf] kg"), metavar="KG", help="vehicle mass, kg (default 89,930)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_model_arguments(p)
     p.set_defaults(func=run)

@@ -256,12 +256,12 @@ def test_cli_table2_text_and_zeta():
     assert "table2 x_periodic optimum: done" in err                             # progress on stderr
 
 
-@pytest.mark.parametrize("z", ["1.5", "-1"])
+@pytest.mark.parametrize("z", ["1.5", "-1", "1", "nan", "x"])
 def test_cli_bad_zeta_exit_2(z):
     rc, out, err = cli("--zeta", z, "--no-out")
     assert rc == 2 and out == ""
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and "zeta" in lines[0] and "Traceback" not in err
+    assert len(lines) == 1 and "--zeta" in lines[0] and "[0, 1)" in lines[0] and "Traceback" not in err
 
 
 def test_cli_table2_writes_telemetry(tmp_path):
