@@ -19,7 +19,7 @@ from ..models.config import ModelConfig
 from ..models.dynamics import inverse_dynamics, rates_on_profile
 from .cruise_tpbvp import CS_STEP, CruiseOCP
 
-__all__ = ["SeedTrajectory", "harmonic_profile", "fly_profile", "costate_seed", "specific_energy"]
+__all__ = ["SeedTrajectory", "rotate_to_burn", "harmonic_profile", "fly_profile", "costate_seed", "specific_energy"]
 
 
 def harmonic_profile(r, h_a, h_b, h_c, r_f, eta=0.0):
@@ -62,10 +62,28 @@ class SeedTrajectory:
     mean_mach: float
     r_f: float
     converged: bool
+    switches: np.ndarray  #: switching points (m), one per arc boundary
 
-    @property
-    def switches(self):
-        return np.array([self.params["r_u_m"], self.params["r_d_m"]])
+
+def rotate_to_burn(seed: SeedTrajectory, mass0_kg: float) -> SeedTrajectory:
+    """The same periodic seed with r = 0 moved to the start of the burn (arcs: burn, coast).
+
+    h, V, gamma, alpha are shifted; the mass is re-accumulated from ``mass0_kg`` with the
+    shifted fuel flow (for a varying-mass seed it is then only approximately consistent).
+    """
+    r_u, r_d = seed.switches
+    r_f = seed.r_f
+    parts = [(seed.arc == 1, -r_u, 0), (seed.arc == 2, -r_u, 1), (seed.arc == 0, r_f - r_u, 1)]
+    sel = [np.flatnonzero(c) for c, _, _ in parts]
+    sel[2] = sel[2][1:]  # old r = 0 is the same point as old r = r_f
+    idx = np.concatenate(sel)
+    r = np.concatenate([seed.r[i] + sh for i, (_, sh, _) in zip(sel, parts)])
+    arc = np.concatenate([np.full(i.size, a) for i, (_, _, a) in zip(sel, parts)])
+    fuel = seed.fuel_kg_m[idx]
+    m = mass0_kg - np.concatenate([[0.0], np.cumsum(0.5 * (fuel[1:] + fuel[:-1]) * np.diff(r))])
+    return SeedTrajectory(dict(seed.params), r, arc, seed.h[idx], seed.V[idx], seed.gamma[idx], m,
+                          seed.alpha_deg[idx], seed.s[idx], seed.mach[idx], fuel, seed.J_kg_m, seed.mean_mach,
+                          r_f, seed.converged, np.array([r_d - r_u]))
 
 
 def fly_profile(params: dict, cfg: ModelConfig, mass_varying: bool, mass0_kg: float,
@@ -116,7 +134,8 @@ def fly_profile(params: dict, cfg: ModelConfig, mass_varying: bool, mass0_kg: fl
     cat = [np.concatenate(c) for c in zip(*rows)]
     r, arc, h, V, gam, m, al, s, M, fuel = cat
     J = _range_mean(r, arc, fuel)
-    return SeedTrajectory(pr, r, arc, h, V, gam, m, al, s, M, fuel, J, _range_mean(r, arc, M), r_f, ok_all)
+    return SeedTrajectory(pr, r, arc, h, V, gam, m, al, s, M, fuel, J, _range_mean(r, arc, M), r_f, ok_all,
+                          np.array([r_u, r_d]))
 
 
 def _range_mean(r, arc, f):

@@ -35,7 +35,8 @@ from ..models.config import DEFAULT, ModelConfig
 from ..models.steady import optimal_altitude, steady_cruise_mass_varying
 from ..models.vehicle import heating_rate_W_cm2, load_factor
 from .cases import case_config
-from .cruise_seed import SeedTrajectory, costate_seed, fly_profile, harmonic_profile, specific_energy
+from .cruise_seed import (SeedTrajectory, costate_seed, fly_profile, harmonic_profile, rotate_to_burn,
+                          specific_energy)
 from .cruise_tpbvp import CruiseOCP, R_REF_M
 from .paper import TABLE5
 
@@ -71,6 +72,9 @@ CASES = {
                             "from Eq. 42, r_f fixed"),
 }
 
+#: default phase condition of each periodic case (see :data:`PHASES`)
+DEFAULT_PHASE = {"periodic-P1": "gamma0", "periodic-P2": "switch", "periodic-P3": "free", "periodic-P4": "free"}
+
 #: status -> message (what happened, what to try)
 MESSAGES = {
     0: "Converged to an extremal that satisfies the necessary conditions checked (dH/dalpha = 0, "
@@ -102,21 +106,29 @@ class CruiseResult(OptimizeResult):
 # ------------------------------------------------------------------------------------------
 # boundary conditions
 # ------------------------------------------------------------------------------------------
+#: phase conditions of the periodic problems: the crest at r = 0 (gamma(0) = 0, the paper's
+#: profiles), the burn starting at r = 0 (Delta(0) = 0; a burn may then cross the crest), or none
+#: (varying mass only)
+PHASES = ("gamma0", "switch", "free")
+
+
 def periodic_bc(ocp: CruiseOCP, phase: str = "gamma0"):
     """Boundary conditions of the periodic problem, ``bc(ya, yb, p, ys)`` -> (n + k,).
 
     h, V, gamma periodic; lam_h, lam_V periodic; lam_gamma periodic unless ``phase="gamma0"``
-    (then gamma(0) = 0 replaces it: with constant mass this is the phase condition and the
-    dropped equation is implied by the conserved H~); varying mass: m(0) = m0, lam_m(1) = 0;
+    (then gamma(0) = 0, or with ``phase="switch"`` Delta(0) = 0, replaces it: with constant mass
+    this is the phase condition and the dropped equation is implied by the conserved H~); varying mass: m(0) = m0, lam_m(1) = 0;
     z_J(0) = z_M(0) = 0, z_M(1) = M_bar; r_f free: H~(0) = z_J(1) + nu M_bar; Delta = 0 at
     every switching point.
     """
     nx = ocp.nx
-    if phase not in ("gamma0", "free"):
-        raise InputError("phase", f"unknown value {phase!r}", "gamma0 | free")
+    if phase not in PHASES:
+        raise InputError("phase", f"unknown value {phase!r}", " | ".join(PHASES))
     if phase == "free" and not ocp.mass_varying:
         raise InputError("phase", "free phase with constant mass leaves the shift symmetry unfixed",
-                         "gamma0 for constant mass")
+                         "gamma0 or switch for constant mass")
+    if phase == "switch" and ocp.throttle[0] != 1.0:
+        raise InputError("phase", "switch phase needs the first arc to be a burn", "throttle (1, 0, ...)")
     lam_per = [nx, nx + 1] + ([nx + 2] if phase == "free" else [])
     m0 = ocp.mass0_kg / ocp.scales.mass_kg
 
@@ -124,6 +136,8 @@ def periodic_bc(ocp: CruiseOCP, phase: str = "gamma0"):
         r = [yb[i] - ya[i] for i in (0, 1, 2)] + [yb[i] - ya[i] for i in lam_per]
         if phase == "gamma0":
             r.append(ya[2])
+        elif phase == "switch":
+            r.append(ocp.switching_function(ya[:, None], p)[0][0])
         if ocp.mass_varying:
             r += [ya[3] - m0, yb[2 * nx - 1]]
         r += [ya[ocp.iJ], ya[ocp.iM], yb[ocp.iM] - ocp.mean_mach]
@@ -224,9 +238,10 @@ def repair_periodic(params: dict, cfg: ModelConfig, mass_varying: bool, mass0_kg
     return fixed, fly_profile(fixed, cfg, mass_varying, mass0_kg, per_arc), abs(base.mach[-1] - base.mach[0])
 
 
-def _ocp_for(case: CruiseCase, cfg: ModelConfig, seed: SeedTrajectory, mass0_kg: float) -> CruiseOCP:
+def _ocp_for(case: CruiseCase, cfg: ModelConfig, seed: SeedTrajectory, mass0_kg: float,
+             throttle=(0.0, 1.0, 0.0)) -> CruiseOCP:
     return CruiseOCP(cfg=cfg, mass_varying=case.mass_varying, mass0_kg=mass0_kg, r_f_m=seed.r_f,
-                     free_range=case.free_range,
+                     free_range=case.free_range, throttle=tuple(throttle),
                      mean_mach=seed.mean_mach if case.kind == "periodic" else None)
 
 
@@ -401,11 +416,120 @@ def _strip_switch_nodes(x, y, p, ns):
     return x[keep], y[:, keep]
 
 
-def solve_case(name: str, base: ModelConfig = DEFAULT, *, params: dict | None = None, phase: str | None = None,
-               free_range: bool | None = None, tol: float = 1e-10, max_iter: int = 40, nodes_per_arc: int = 10,
-               sinks=None, both_atmospheres: bool = True, seed_cache: dict | None = None, perturb=None,
-               verbose: int = 0) -> CruiseResult:
-    """Solve one exact case from its seed.
+#: how each case is reached: from its own seed, or by continuation from the solution of another
+#: case (the route of MODEL.md / issue 6: constant to variable speed of sound, constant to varying
+#: mass, fixed to free r_f), then in the mean Mach number down to the seed's energy level
+ROUTES = {"periodic-P1": "seed", "periodic-P2": "periodic-P1", "periodic-P3": "periodic-P2",
+          "periodic-P4": "periodic-P3", "damped-P5": "seed"}
+
+
+def _case_setup(name, base, params, free_range, seed_cache):
+    if name not in CASES:
+        raise InputError("case", f"unknown case {name!r}", " | ".join(CASES))
+    case = CASES[name]
+    if free_range is not None:
+        case = dataclasses.replace(case, free_range=bool(free_range))
+    cfg = case_config(case.seed_case, base).replace(atmosphere="smooth")
+    key = (case.name, cfg, None if params is None else tuple(sorted(params.items())))
+    t0 = time.perf_counter()
+    if seed_cache is not None and key in seed_cache:
+        sp, seed, defect0 = seed_cache[key]
+    else:
+        sp, seed, defect0 = prepare_seed(case, cfg, params, cfg.vehicle.mass0_kg)
+        if seed_cache is not None:
+            seed_cache[key] = (sp, seed, defect0)
+    return case, cfg, sp, seed, defect0, time.perf_counter() - t0
+
+
+def rotate_to_switch(ocp: CruiseOCP, y0, p, n_nodes: int = 40):
+    """A converged (coast, burn, coast) constant-mass periodic solution re-phased so that r = 0
+    is the start of the burn: the (burn, coast) problem with ``phase="switch"``.
+
+    Returns ``(ocp_switch, x, y, p)`` (nodes from an integration of the solution).
+    """
+    tr = integrate_solution(ocp, y0, p, per_arc=n_nodes)
+    tau, Y, arc = tr["tau"], tr["Y"], tr["arc"]
+    tu, td = ocp.switches(p)
+    parts = [(arc == 1, -tu), (arc == 2, -tu), (arc == 0, 1.0 - tu)]
+    t = np.concatenate([tau[c] + sh for c, sh in parts])
+    Yr = np.concatenate([Y[:, c] for c, _ in parts], axis=1)
+    t, first = np.unique(np.round(t, 13), return_index=True)
+    Yr = Yr[:, first]
+    for i in (ocp.iJ, ocp.iM):  # the accumulators restart at the new origin
+        total = tr["y_end"][i]
+        Yr[i] = np.mod(Yr[i] - Yr[i, 0], total)
+        Yr[i, -1] = total
+    o = dataclasses.replace(ocp, throttle=(1.0, 0.0))
+    ps = np.concatenate([[td - tu], p[ocp.n_switch:]])
+    x, y = _strip_switch_nodes(t, Yr, ps, 1)
+    return o, x, y, ps
+
+
+def _adapt(prev: "CruiseResult", ocp_new: CruiseOCP):
+    """Initial guess for ``ocp_new`` (same arcs) from a converged solution of another case."""
+    o, x, y, p = prev["ocp"], prev.engine.x, prev.engine.y, prev["p"]
+    x, y = _strip_switch_nodes(x, y, p, o.n_switch)
+    if ocp_new.mass_varying and not o.mass_varying:
+        sc = o.scales
+        m = (o.mass0_kg - o.r_f(p) * sc.J_kg_m * y[o.iJ]) / sc.mass_kg
+        y = np.concatenate([y[:3], m[None], y[3:6], np.zeros((1, y.shape[1])), y[6:]], axis=0)
+    pn = list(p[:o.n_switch])
+    if ocp_new.i_nu is not None:
+        pn.append(o.nu(p))
+    if ocp_new.free_range:
+        pn.append(o.r_f(p) / R_REF_M)
+    return x, y, np.array(pn)
+
+
+def _mean_mach_along(prev: "CruiseResult", cfg: ModelConfig) -> float:
+    """Range-mean Mach number of a solution's (h, V) history under another model ``cfg``."""
+    from ..models.dynamics import air
+
+    h = prev["histories"]
+    M = h["V_m_s"] / air(h["h_m"], cfg)[1]
+    tot = 0.0
+    for j in np.unique(h["arc"]):
+        sel = h["arc"] == j
+        tot += np.trapezoid(M[sel], h["tau"][sel])
+    return float(tot)
+
+
+def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, tol: float, max_iter: int,
+                           step: float = 0.2, min_step: float = 0.005, verbose: int = 0, log=None):
+    """Solve at mean Mach ``ocp.mean_mach``, then step it to ``target`` (halving on failure).
+
+    Returns ``(ocp, engine result, steps)``; ``steps`` lists (M_bar, success, iterations).
+    """
+    steps = []
+    res = _engine_solve(ocp, periodic_bc(ocp, phase), x, y, p, tol, max_iter, None, "continuation", verbose)
+    steps.append((ocp.mean_mach, bool(res.success), int(res.niter)))
+    if not res.success:
+        return ocp, res, steps
+    M = ocp.mean_mach
+    h = np.sign(target - M) * step
+    while abs(target - M) > 1e-13:
+        Mn = M + h if abs(target - M) > abs(h) else target
+        o = dataclasses.replace(ocp, mean_mach=float(Mn))
+        xx, yy = _strip_switch_nodes(res.x, res.y, res.p, o.n_switch)
+        r = _engine_solve(o, periodic_bc(o, phase), xx, yy, res.p, tol, max_iter, None, "continuation", verbose)
+        steps.append((float(Mn), bool(r.success), int(r.niter)))
+        if log:
+            log(f"continuation: mean Mach {Mn:.4f}: {'ok' if r.success else 'failed'} ({r.niter} iterations)")
+        if r.success:
+            M, ocp, res = Mn, o, r
+            h *= 1.5 if r.niter <= 5 else 1.0
+        else:
+            h /= 2.0
+            if abs(h) < min_step:
+                return o, r, steps
+    return ocp, res, steps
+
+
+def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = None, params: dict | None = None,
+               phase: str | None = None, free_range: bool | None = None, tol: float = 1e-10, max_iter: int = 40,
+               nodes_per_arc: int = 10, sinks=None, both_atmospheres: bool = True, seed_cache: dict | None = None,
+               solution_cache: dict | None = None, perturb=None, verbose: int = 0, log=None) -> CruiseResult:
+    """Solve one exact case.
 
     Parameters
     ----------
@@ -413,61 +537,100 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, params: dict | None = 
         A key of :data:`CASES`.
     base : ModelConfig
         Model options (the case sets the speed of sound; the TPBVP uses ``atmosphere="smooth"``).
+    route : str, optional
+        ``"seed"`` (solve from the case's own parameterized seed) or another case's name
+        (continuation from its solution: model change, then the mean Mach stepped to this
+        case's seed level).  Default :data:`ROUTES`.
     params : dict, optional
         Seed parameter set (Table 5 keys); default the published set of the parameterization.
-    phase : {"gamma0", "free"}, optional
-        Periodic cases: phase condition (default: gamma0 with constant mass, free with mass).
+    phase : {"gamma0", "switch", "free"}, optional
+        Periodic cases: phase condition (default :data:`DEFAULT_PHASE`; continuation routes
+        use "switch").
     free_range : bool, optional
         Override the case's r_f (fixed or free).
     tol : float
         Engine tolerance (scaled continuity defects and boundary residuals).
     sinks : telemetry sink(s), optional
+        Given to the final solve (and the us1976 re-solve).
     both_atmospheres : bool
         Also re-solve under the tabulated 1976 standard (continuation from the smooth solution).
-    seed_cache : dict, optional
-        Memo of prepared seeds (keyed by case and model), for repeated solves.
+    seed_cache, solution_cache : dict, optional
+        Memos of prepared seeds and of solutions (continuation routes reuse them).
     perturb : callable, optional
         ``perturb(x, y, p) -> (x, y, p)`` applied to the initial guess (robustness tests).
+    log : callable, optional
+        ``log(text)`` for progress messages.
 
     Returns
     -------
     CruiseResult
     """
-    if name not in CASES:
-        raise InputError("case", f"unknown case {name!r}", " | ".join(CASES))
-    case = CASES[name]
-    if free_range is not None:
-        case = dataclasses.replace(case, free_range=bool(free_range))
-    cfg = case_config(case.seed_case, base).replace(atmosphere="smooth")
+    case, cfg, sp, seed, defect0, t_seed = _case_setup(name, base, params, free_range, seed_cache)
     m0 = cfg.vehicle.mass0_kg
-    key = (case.name, cfg, None if params is None else tuple(sorted(params.items())))
-    t_seed = time.perf_counter()
-    if seed_cache is not None and key in seed_cache:
-        sp, seed, defect0 = seed_cache[key]
-    else:
-        sp, seed, defect0 = prepare_seed(case, cfg, params, m0)
-        if seed_cache is not None:
-            seed_cache[key] = (sp, seed, defect0)
-    ocp = _ocp_for(case, cfg, seed, m0)
-    if case.kind == "periodic":
-        phase = phase or ("free" if case.mass_varying else "gamma0")
-        bc = periodic_bc(ocp, phase)
-        terminal = "periodic"
-    else:
-        x0, h_f, gamma_f = _damped_ends(sp, seed, cfg)
-        bc = damped_bc(ocp, x0, h_f, gamma_f)
-        terminal = "free_mass"
-    x, y, p, fit = guess_from_seed(ocp, seed, _initial_p(ocp, seed), nodes_per_arc, terminal)
-    t_seed = time.perf_counter() - t_seed
-    if perturb is not None:
-        x, y, p = perturb(x, y, p)
+    route = route or ROUTES[name]
+    fit, steps = None, []
     t0 = time.perf_counter()
-    res = _engine_solve(ocp, bc, x, y, p, tol, max_iter, sinks, name, verbose)
+    if route == "seed":
+        if case.kind == "periodic":
+            phase = phase or DEFAULT_PHASE[name]
+            if phase == "switch":
+                seed = rotate_to_burn(seed, m0)
+            ocp = _ocp_for(case, cfg, seed, m0, (1.0, 0.0) if phase == "switch" else (0.0, 1.0, 0.0))
+            bc = periodic_bc(ocp, phase)
+            terminal = "periodic"
+        else:
+            ocp = _ocp_for(case, cfg, seed, m0)
+            x0, h_f, gamma_f = _damped_ends(sp, seed, cfg)
+            bc = damped_bc(ocp, x0, h_f, gamma_f)
+            terminal = "free_mass"
+        x, y, p, fit = guess_from_seed(ocp, seed, _initial_p(ocp, seed), nodes_per_arc, terminal)
+        if perturb is not None:
+            x, y, p = perturb(x, y, p)
+        res = _engine_solve(ocp, bc, x, y, p, tol, max_iter, sinks, name, verbose)
+    else:
+        if case.kind != "periodic":
+            raise InputError("route", f"{route!r} for a damped case", "seed")
+        if solution_cache is not None and route in solution_cache:
+            prev = solution_cache[route]
+        else:
+            prev = solve_case(route, base, tol=tol, max_iter=max_iter, nodes_per_arc=nodes_per_arc,
+                              both_atmospheres=False, seed_cache=seed_cache, solution_cache=solution_cache,
+                              verbose=verbose, log=log)
+        if not prev.success:
+            raise InputError("route", f"the solution of {route} it starts from failed ({prev.message})",
+                             "a converged case")
+        # 1. the new model at the previous solution's energy level, in its arcs and phase
+        M_start = _mean_mach_along(prev, cfg)
+        ocp = _ocp_for(case, cfg, seed, m0, prev["ocp"].throttle)
+        ocp = dataclasses.replace(ocp, mean_mach=M_start, r_f_m=prev["r_f_m"])
+        x, y, p = _adapt(prev, ocp)
+        if log:
+            log(f"{name}: continuation from {route} (mean Mach {M_start:.4f} -> {seed.mean_mach:.4f})")
+        res = _engine_solve(ocp, periodic_bc(ocp, prev["phase"]), x, y, p, tol, max_iter, None, name, verbose)
+        steps.append((M_start, bool(res.success), int(res.niter)))
+        phase = prev["phase"]
+        if res.success:
+            # 2. re-phased so that the burn starts at r = 0 (a burn may then grow across the crest)
+            if ocp.n_switch == 2 and not ocp.mass_varying:
+                ocp, x, y, p = rotate_to_switch(ocp, res.y[:, 0], res.p)
+                phase = "switch"
+            else:
+                x, y = _strip_switch_nodes(res.x, res.y, res.p, ocp.n_switch)
+                p = res.p
+            # 3. the mean Mach number stepped to the seed's energy level
+            ocp, res, more = continuation_mean_mach(ocp, phase, x, y, p, seed.mean_mach, tol, max_iter,
+                                                    verbose=verbose, log=log)
+            steps += more
+        bc = periodic_bc(ocp, phase)
+        if res.success and sinks is not None:  # the final solve once more, logged
+            xx, yy = _strip_switch_nodes(res.x, res.y, res.p, ocp.n_switch)
+            res = _engine_solve(ocp, bc, xx, yy, res.p, tol, max_iter, sinks, name, verbose)
     t_solve = time.perf_counter() - t0
     out = CruiseResult(case=name, kind=case.kind, ocp=ocp, engine=res, seed_trajectory=seed, seed_fit=fit,
                        seed_params=sp, seed_time_s=t_seed, solve_time_s=t_solve, iterations=int(res.niter),
                        nfev=int(res.nfev), engine_residual=float(res.residual_norm), atmosphere="smooth",
-                       model=cfg.as_dict(), phase=phase if case.kind == "periodic" else None)
+                       model=cfg.as_dict(), phase=phase if case.kind == "periodic" else None, route=route,
+                       continuation=[dict(mean_mach=a, success=b, iterations=c) for a, b, c in steps])
     out["seed_J_kg_m"] = seed.J_kg_m
     out["seed_periodicity_defect"] = float(defect0)
     out["paper"] = {k: TABLE5[case.seed_case][k] for k in ("J_p_kg_m", "J_ss_kg_m", "savings_pct")}
@@ -477,6 +640,8 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, params: dict | None = 
         return out
     p = np.asarray(res.p, float)
     _finish(out, ocp, bc, res.y[:, 0], p, case)
+    if solution_cache is not None and out.success:
+        solution_cache[name] = out
     if both_atmospheres:
         _us1976(out, ocp, bc, res, p, case, tol, max_iter, sinks, name, verbose)
     return out

@@ -1,0 +1,82 @@
+"""The exact periodic P1 TPBVP: convergence from its seed, necessary conditions, robustness."""
+import numpy as np
+import pytest
+
+from shooting.errors import InputError
+from shooting.problems.cruise_solve import CASES, integrate_solution, solve_case
+
+_CACHE = {}
+
+
+@pytest.fixture(scope="module")
+def p1():
+    return solve_case("periodic-P1", both_atmospheres=False, seed_cache=_CACHE)
+
+
+def test_p1_converges_with_tight_defect(p1):
+    assert p1.status == 0 and p1.success and p1.optimal, p1.message
+    assert p1.periodicity_defect <= 1e-9
+    assert p1.engine_residual <= 1e-9
+    assert p1.iterations <= 20
+
+
+def test_p1_beats_the_parameterized_seed_and_steady(p1):
+    # the repaired seed is periodic and has the same mean Mach: a feasible point of the TPBVP
+    assert p1.seed_periodicity_defect > 1e-3  # the published set is only nearly periodic ...
+    assert p1.seed["repaired"]
+    assert p1.J_kg_m < p1.seed_J_kg_m  # ... the exact optimum beats its repaired version
+    assert p1.J_kg_m < p1.J_ss_kg_m  # and steady cruise at the same mean Mach
+    assert abs(p1.mean_mach - p1.seed["mean_mach"]) < 1e-12
+
+
+def test_p1_necessary_conditions(p1):
+    c = p1.checks
+    assert c["dH_dalpha_max_deg"] < 1e-10
+    assert c["alpha_minimum"]
+    assert c["switching_sign_ok"] and c["switching_wrong_sign_max"] < 1e-7
+    assert c["hamiltonian_relative_variation"] < 1e-9
+    assert not c["singular_arc"]
+    h = p1.histories
+    burn = h["throttle"] > 0.5
+    assert np.all(h["switching_function"][burn] <= 1e-7 * np.abs(h["switching_function"]).max())
+    assert np.all(h["switching_function"][~burn] >= -1e-7 * np.abs(h["switching_function"]).max())
+    # energy is exactly periodic, so the energy-corrected fuel equals J
+    assert p1.energy_corrected_J_kg_m == pytest.approx(p1.J_kg_m, rel=1e-8)
+
+
+def test_p1_dense_output_closes_the_period(p1):
+    res = p1.engine
+    y0 = res.sol(0.0)
+    y1 = res.sol(1.0)
+    assert np.max(np.abs(y1[:6] - y0[:6]) / (1 + np.abs(y0[:6]))) < 1e-9
+    # the engine's dense output integrated forward independently (looser tolerance) closes too
+    tr = integrate_solution(p1.ocp, res.sol(0.0), p1.p, per_arc=20, rtol=1e-11)
+    assert np.max(np.abs(tr["y_end"][:3] - y0[:3]) / np.abs(y0[:2]).max()) < 1e-8
+    mid = np.linspace(0.05, 0.95, 7)
+    np.testing.assert_allclose(res.sol(mid)[:3], np.array([np.interp(mid, tr["tau"], row) for row in tr["Y"][:3]]),
+                               rtol=2e-3)
+
+
+def test_p1_perturbed_seed_converges_to_the_same_solution(p1):
+    rng = np.random.default_rng(7)
+
+    def perturb(x, y, p):
+        y = y.copy()
+        y[:3] *= 1 + 0.03 * rng.uniform(-1, 1, (3, y.shape[1]))  # 3 % on the states
+        y[2] *= 0.97  # gamma, keeping gamma(0) = 0 close
+        p = p.copy()
+        p[:2] *= 1 + 0.02 * np.array([1.0, -1.0])  # 2 % on the switching points
+        return x, y, p
+
+    q = solve_case("periodic-P1", both_atmospheres=False, seed_cache=_CACHE, perturb=perturb)
+    assert q.success, q.message
+    assert q.J_kg_m == pytest.approx(p1.J_kg_m, rel=1e-9)
+    np.testing.assert_allclose(q.switches_m, p1.switches_m, rtol=1e-7)
+
+
+def test_unknown_case_and_bad_phase():
+    with pytest.raises(InputError):
+        solve_case("periodic-P9")
+    with pytest.raises(InputError):
+        solve_case("periodic-P1", phase="free", seed_cache=_CACHE)
+    assert set(CASES) == {"periodic-P1", "periodic-P2", "periodic-P3", "periodic-P4", "damped-P5"}
