@@ -32,7 +32,11 @@ ROOT_METHODS = ("hybr", "lm", "krylov", "broyden1", "broyden2", "anderson", "df-
 # input checking
 # ---------------------------------------------------------------------------
 def _positive(name, v):
-    if not (np.isscalar(v) and np.isfinite(v) and v > 0):
+    try:
+        ok = bool(np.isscalar(v) and np.isfinite(v) and v > 0)
+    except TypeError:  # a string or another non-number
+        ok = False
+    if not ok:
         raise InputError(name, f"must be a positive number, got {v!r}", "(0, inf)")
     return float(v)
 

@@ -68,6 +68,8 @@ def test_blow_up_is_an_integration_failure():
     (dict(y=np.zeros((2, 3))), "y"),
     (dict(p=[[1.0]]), "p"),
     (dict(tol=-1.0), "tol"),
+    (dict(tol="1e-6"), "tol"),
+    (dict(rtol=None), "rtol"),
     (dict(method="nope"), "method"),
     (dict(max_iter=0), "max_iter"),
     (dict(S=np.eye(2)), "S"),

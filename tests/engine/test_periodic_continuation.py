@@ -161,3 +161,18 @@ def test_van_der_pol_mu2_from_the_mu1_cycle():
     assert ref.success
     assert res.p[0] == pytest.approx(ref.p[0], abs=1e-7)
     assert res.p[0] == pytest.approx(7.6298744, abs=1e-6)
+
+
+@pytest.mark.xfail(strict=True, reason="QA gap (issue 4, globalization): from the mu = 1 cycle shape with "
+                   "the period guess 8.9, scipy's solve_bvp converges to the mu = 3 cycle (T = 8.859) "
+                   "but the damped Newton stalls near T ~ 6.4-6.7 (status max_iter); plain hybr also "
+                   "fails. Remove the xfail when the globalization handles it.")
+def test_van_der_pol_mu3_from_the_mu1_cycle_like_scipy():
+    from scipy.integrate import solve_bvp as scipy_solve_bvp
+
+    pr = ex.van_der_pol(3.0, m=20, guess_mu=1.0, period_guess=8.9)
+    ref = scipy_solve_bvp(pr.fun, pr.bc, pr.x, pr.y, pr.p, tol=1e-6, max_nodes=100000)
+    assert ref.success and ref.p[0] == pytest.approx(8.8591, abs=1e-3)
+    res = solve_bvp(pr.fun, pr.bc, pr.x, pr.y, pr.p)
+    assert res.success, res.message
+    assert res.p[0] == pytest.approx(ref.p[0], abs=1e-4)
