@@ -7,6 +7,7 @@ guess and the exact answer where there is one.  Used by ``tests/engine`` and
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -145,20 +146,29 @@ def nonlinear_bc(m=5):
     return Problem("nonlinear_bc", _harmonic, bc, x, y, None, _harmonic_jac, bc_jac, exact=ex)
 
 
-def _vdp_cycle_guess(mu, x):
-    """States of the mu-limit cycle at normalized times ``x`` from ``y1 = 0`` on the x-maximum."""
+@functools.lru_cache(maxsize=8)
+def _vdp_cycle(mu):
+    """Dense solution of the Van der Pol flow on its mu-limit cycle and two successive times
+    ``t0 < t1`` of ``y1 = 0`` on the x-maximum (cached: continuation builds many problems)."""
     from scipy.integrate import solve_ivp
     from scipy.optimize import brentq
 
     def f(t, y):
         return [y[1], mu * (1 - y[0] ** 2) * y[1] - y[0]]
-    s = solve_ivp(f, [0, 60], [2.0, 0.0], rtol=1e-12, atol=1e-12, dense_output=True)
+    s = solve_ivp(f, [0, 60], [2.0, 0.0], method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
     tt = np.linspace(40, 60, 4001)
     v = s.sol(tt)[1]
     i = np.flatnonzero((v[:-1] > 0) & (v[1:] <= 0))
-    t0 = brentq(lambda t: s.sol(t)[1], tt[i[0]], tt[i[0] + 1])
-    t1 = brentq(lambda t: s.sol(t)[1], tt[i[1]], tt[i[1] + 1])
-    return s.sol(t0 + x * (t1 - t0)), t1 - t0
+    t0 = brentq(lambda t: s.sol(t)[1], tt[i[0]], tt[i[0] + 1], xtol=1e-14)
+    t1 = brentq(lambda t: s.sol(t)[1], tt[i[1]], tt[i[1] + 1], xtol=1e-14)
+    return s.sol, t0, t1
+
+
+def _vdp_cycle_guess(mu, x):
+    """States (2, m) of the mu-limit cycle at normalized times ``x`` (m,) in [0, 1] from ``y1 = 0``
+    on the x-maximum, and the period."""
+    sol, t0, t1 = _vdp_cycle(float(mu))
+    return sol(t0 + np.asarray(x) * (t1 - t0)), t1 - t0
 
 
 def van_der_pol(mu=1.0, m=20, guess_mu=1.0, period_guess=6.6):
