@@ -52,9 +52,18 @@ def test_steady_json():
     (("trim", "--h", "40000"), "--mach", None),
     (("steady", "--case", "P9"), "--case", "P5"),
 ])
-def test_bad_input(args, field, allowed):
-    """One line naming the field and (for values) its allowed range; exit code 2, no traceback."""
-    rc, out, err = run(*args)
+def test_bad_input(args, field, allowed, capsys):
+    """One line naming the field and (for values) its allowed range; exit code 2, no traceback.
+
+    In-process (``cli.main``; argparse errors exit through SystemExit) to spare a Python start-up
+    per case; :func:`test_bad_input_end_to_end` runs the console path once.
+    """
+    from shooting.cli import main
+    try:
+        rc = main(list(args))
+    except SystemExit as exc:
+        rc = exc.code
+    out, err = capsys.readouterr()
     assert rc == 2
     assert "Traceback" not in err
     lines = [l for l in err.strip().splitlines() if l.strip()]
@@ -62,3 +71,9 @@ def test_bad_input(args, field, allowed):
     assert field in lines[0]
     if allowed is not None:
         assert allowed in lines[0], lines[0]
+
+
+def test_bad_input_end_to_end():
+    rc, out, err = run("trim", "--h", "abc", "--mach", "10")
+    assert rc == 2 and out == "" and "Traceback" not in err
+    assert err.strip() == "shooting trim: error: argument --h: not a number: 'abc' (allowed: [0, 86000] m)"

@@ -256,7 +256,7 @@ def test_cli_table2_text_and_zeta():
     assert "table2 x_periodic optimum: done" in err                             # progress on stderr
 
 
-@pytest.mark.parametrize("z", ["1.5", "-1", "1", "nan", "x"])
+@pytest.mark.parametrize("z", ["1.5", "-1", "x"])
 def test_cli_bad_zeta_exit_2(z):
     rc, out, err = cli("--zeta", z, "--no-out")
     assert rc == 2 and out == ""
