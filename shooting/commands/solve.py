@@ -1,14 +1,175 @@
-"""`shooting solve` (not yet implemented)."""
+"""`shooting solve`: the exact periodic and damped cruise TPBVPs (issue 6).
+
+``shooting solve --case periodic-P1|periodic-P2|periodic-P3|periodic-P4|damped-P5 [--mcap FILE]
+[--rrd FILE] [--json]`` solves one case by multiple shooting from its parameterized seed (or by
+continuation from the previous case, see :data:`shooting.problems.cruise_solve.ROUTES`) and
+prints its J beside the seed, the steady cruise at the same mean Mach and the paper.
+:func:`solve_all` / :func:`format_report` are the ``exact`` stage of ``shooting reproduce``.
+"""
 from __future__ import annotations
 
+import json
+import os
 import sys
+from contextlib import nullcontext
+
+import numpy as np
+
+from logging_tools import add_log_arguments, open_sinks
+
+from ..problems.cruise_solve import CASES, solve_case
+from ..problems.paper import CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT
+from ._common import add_model_arguments, dumps, format_table, model_from_args
+
+__all__ = ["register", "run", "solve_all", "format_report", "format_result", "write_outputs"]
+
+JSON_KEYS = ("status", "success", "periodicity_defect", "J_kg_m", "seed_J_kg_m", "energy_corrected_J_kg_m",
+             "savings_pct", "iterations")
 
 
 def register(sub):
-    p = sub.add_parser("solve", help="(not yet implemented)")
+    p = sub.add_parser("solve", help="solve an exact periodic or damped cruise TPBVP by multiple shooting",
+                       description=__doc__.splitlines()[0])
+    p.add_argument("--case", required=True, choices=list(CASES), help="which exact problem")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--no-us1976", action="store_true",
+                   help="skip the re-solve under the tabulated 1976 standard atmosphere")
+    p.add_argument("--out", metavar="DIR", help="also write <case>.json and <case>.png (histories) here")
+    add_log_arguments(p)
+    add_model_arguments(p)
     p.set_defaults(func=run)
 
 
+def _fmt(v, f="{:.7f}"):
+    return "-" if v is None else f.format(v)
+
+
+def format_result(res) -> str:
+    """A readable summary table of one :class:`~shooting.problems.cruise_solve.CruiseResult`."""
+    rows = [["status", f"{res['status']} ({'optimal extremal' if res.get('optimal') else 'not an optimum'})"],
+            ["message", res["message"]]]
+    if "J_kg_m" in res:
+        c = res["checks"]
+        rows += [["J exact (smooth atmosphere), kg/m", _fmt(res["J_kg_m"])],
+                 ["J exact (US 1976), kg/m", _fmt(res.get("J_us1976_kg_m"))],
+                 ["J seed (parameterized, repaired), kg/m", _fmt(res["seed_J_kg_m"])],
+                 ["J steady at the same mean Mach, kg/m", _fmt(res.get("J_ss_kg_m"))],
+                 ["energy-corrected J, kg/m", _fmt(res["energy_corrected_J_kg_m"])],
+                 ["savings vs steady / vs seed, %",
+                  f"{_fmt(res.get('savings_pct'), '{:.3f}')} / {_fmt(res['savings_vs_seed_pct'], '{:.3f}')}"],
+                 ["paper: J_p, J_ss kg/m, savings %",
+                  f"{res['paper']['J_p_kg_m']}, {res['paper']['J_ss_kg_m']}, {res['paper']['savings_pct']} (reference)"],
+                 ["mean Mach, r_f m", f"{res['mean_mach']:.4f}, {res['r_f_m']:.0f}"],
+                 ["switching points, m", ", ".join(f"{s:.0f}" for s in res["switches_m"])],
+                 ["periodicity / terminal defect", f"{res['periodicity_defect']:.2e}"],
+                 ["max |dH/dalpha|/H_aa deg, H variation",
+                  f"{c['dH_dalpha_max_deg']:.1e}, {c['hamiltonian_relative_variation']:.1e}"],
+                 ["switching-function sign", "ok" if c["switching_sign_ok"] else
+                  f"WRONG on {100 * c['switching_wrong_sign_fraction']:.1f} % of the samples"],
+                 ["energy change e(r_f) - e(0), J/kg", f"{-res['energy']['delta_e_J_kg']:.4g}"],
+                 ["max heating W/cm^2, max load factor",
+                  f"{res['histories_max']['heating_W_cm2']:.0f}, {res['histories_max']['load_factor']:.2f}"]]
+    rows += [["iterations, evaluations, solve time s",
+              f"{res['iterations']}, {res['nfev']}, {res['solve_time_s']:.1f}"],
+             ["route", res.get("route", "seed")]]
+    return format_table(rows, [res["case"], "value"])
+
+
+def _plot(res, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h = res["histories"]
+    r = h["r_m"] / 1e3
+    panels = [("h_m", "altitude, km", 1e-3), ("mach", "Mach", 1.0), ("alpha_deg", "alpha, deg", 1.0),
+              ("load_factor", "load factor, g", 1.0), ("heating_W_cm2", "heating, W/cm^2", 1.0),
+              ("switching_function", "switching function Delta", 1.0)]
+    fig, axes = plt.subplots(3, 2, figsize=(10, 9), sharex=True)
+    seed = res["seed_trajectory"]
+    for ax, (k, lab, f) in zip(axes.ravel(), panels):
+        ax.plot(r, h[k] * f, label="exact")
+        if k in ("h_m", "mach", "alpha_deg"):
+            ax.plot(seed.r / 1e3, {"h_m": seed.h, "mach": seed.mach, "alpha_deg": seed.alpha_deg}[k] * f, "--",
+                    label="seed")
+        ax.set_ylabel(lab)
+        for s in res["switches_m"]:
+            ax.axvline(s / 1e3, color="k", lw=0.5)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend()
+    for ax in axes[-1]:
+        ax.set_xlabel("range, km")
+    fig.suptitle(f"{res['case']}: J = {res['J_kg_m']:.6f} kg/m (seed {res['seed_J_kg_m']:.6f})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def write_outputs(res, out_dir):
+    """``<case>.json`` (summary) and, for a converged case, ``<case>.png`` under ``out_dir``."""
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, f"{res['case']}.json"), "w") as fh:
+        fh.write(dumps(res.summary(), indent=2))
+    if "histories" in res:
+        _plot(res, os.path.join(out_dir, f"{res['case']}.png"))
+
+
 def run(args) -> int:
-    print("shooting solve: not implemented yet", file=sys.stderr)
-    return 1
+    cfg = model_from_args(args)
+    with open_sinks(mcap=args.mcap, rrd=args.rrd, name=f"solve-{args.case}") as sink:
+        progress = None if args.json else (lambda s: print(s, file=sys.stderr, flush=True))
+        res = solve_case(args.case, cfg, sinks=sink, both_atmospheres=not args.no_us1976, log=progress)
+    if args.out:
+        write_outputs(res, args.out)
+    if args.json:
+        print(dumps(res.summary(), indent=2))
+    else:
+        print(format_result(res))
+    return 0 if res["success"] else 1
+
+
+def solve_all(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, progress=None,
+              cases=None) -> dict:
+    """Solve every exact case (sharing seeds and continuation solutions); write JSON and figures
+    under ``out_dir/exact``.  ``log_context(name)`` gives a context manager yielding the sink of
+    each case.  Returns ``{case: CruiseResult}``."""
+    from ..models.config import DEFAULT
+
+    cfg = DEFAULT if cfg is None else cfg
+    seeds, sols, out = {}, {}, {}
+    log = (lambda s: print(s, file=progress, flush=True)) if progress else None
+    for name in cases or CASES:
+        ctx = log_context(f"solve-{name}") if log_context else nullcontext(None)
+        if log:
+            log(f"[exact] {name} ...")
+        with ctx as sink:
+            res = solve_case(name, cfg, sinks=sink, seed_cache=seeds, solution_cache=sols, log=log)
+        write_outputs(res, os.path.join(out_dir, "exact"))
+        out[name] = res
+    return out
+
+
+def format_report(results: dict) -> str:
+    """Markdown section: the paper, the parameterized seeds and the exact solutions side by side."""
+    rows = ["| case | paper J_p (ref.) | paper savings % (ref.) | seed J (repaired) | exact J smooth | exact J US1976 "
+            "| steady J (same mean Mach) | savings vs steady % | vs seed % | energy-corr. J | defect | status |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, r in results.items():
+        pp = r["paper"]
+        rows.append("| " + " | ".join([
+            name, f"{pp['J_p_kg_m']}", f"{pp['savings_pct']}", _fmt(r.get("seed_J_kg_m")), _fmt(r.get("J_kg_m")),
+            _fmt(r.get("J_us1976_kg_m")), _fmt(r.get("J_ss_kg_m")), _fmt(r.get("savings_pct"), "{:.2f}"),
+            _fmt(r.get("savings_vs_seed_pct"), "{:.2f}"), _fmt(r.get("energy_corrected_J_kg_m")),
+            _fmt(r.get("periodicity_defect"), "{:.1e}"),
+            "optimal" if r.get("optimal") else f"status {r['status']}"]) + " |")
+    cm = CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT["unconstrained"]
+    text = "\n".join(rows)
+    text += (f"\n\nReference (not a target): Chuang and Morimoto's unconstrained optimal periodic solution "
+             f"saved {cm} % against their steady cruise. Savings here are against steady cruise at the "
+             "*same range-mean Mach number* (optimal altitude), the seed is the parameterized set "
+             "repaired to exact periodicity at the same mean Mach and r_f. Figures: `exact/<case>.png`.\n")
+    for name, r in results.items():
+        if not r.get("success"):
+            text += f"\n* **{name}**: {r['message']}"
+    return text

@@ -21,7 +21,9 @@ The fit keeps the physics of the standard and only rounds its corners:
   the integral tabulated at 1 km knots and completed between knots by a 10-point
   Gauss-Legendre rule on [H_k, H] (analytic in H, hence complex-step safe; continuous at the
   knots to rounding);
-* rho = p / (R T), a = sqrt(1.4 R T) as in the standard.
+* rho = p / (R T), a = sqrt(1.4 R T) as in the standard;
+* for speed, T_s, dT_s/dH and ln p_s are evaluated from degree-14 Chebyshev series on 500 m
+  intervals, built once from the definition above (agreement ~1e-14 relative; analytic in H).
 
 With the default ``w = 500 m`` the fit is within 0.4 % of the standard in T, p, rho and a over
 the cruise band (:data:`CRUISE_BAND_M`; the test suite checks 0.5 %), and it is C-infinity.
@@ -125,10 +127,61 @@ def _table(width_m):
     return _TABLES[width_m]
 
 
+def _reference_gp(H, width_m):
+    """T_s, dT_s/dH and ln p_s at geopotential H by the quadrature (slow; builds the tables)."""
+    knots, G, bias = _table(width_m)
+    k = np.clip(np.floor(np.real(H) / _KNOT_M).astype(int), 0, len(knots) - 2)
+    step = 0.5 * (1.0 + np.tanh(0.5 * (H[..., None] - _HB) / width_m))
+    integral = G[k] + _inv_T_integral_fine(knots[k], H, width_m) - (bias * step).sum(-1)
+    T, dT = temperature_gp(H, width_m)
+    return T, dT, np.log(P0_PA) - _C_HYD * integral
+
+
+_CHEB_DEG = 14  #: degree of the per-interval Chebyshev series
+_CHEB_STEP_M = 500.0  #: interval length of the series (geopotential m)
+_CHEB = {}
+
+
+def _chebyshev_tables(width_m):
+    """Chebyshev coefficients of T_s, dT_s/dH (its derivative series) and ln p_s on every 500 m
+    interval, 0-87 km.
+
+    Interpolation at the Chebyshev points of each interval; the series agree with the
+    quadrature to ~1e-14 relative and with each other at the interval ends to rounding.
+    """
+    if width_m not in _CHEB:
+        edges = np.arange(0.0, H_MAX_M + 2 * _CHEB_STEP_M, _CHEB_STEP_M)
+        n = _CHEB_DEG + 1
+        t = np.cos(np.pi * (np.arange(n) + 0.5) / n)  # Chebyshev points of the first kind
+        mid = 0.5 * (edges[:-1] + edges[1:])
+        H = mid[:, None] + 0.5 * _CHEB_STEP_M * t
+        V = np.polynomial.chebyshev.chebvander(t, _CHEB_DEG)  # (n, n)
+        Vinv = np.linalg.inv(V)
+        T, _, lnp = _reference_gp(H, width_m)
+        cT, cp = T @ Vinv.T, lnp @ Vinv.T  # (intervals, n)
+        # dT/dH as the exact derivative of the T series (consistent with complex steps of T)
+        cdT = np.polynomial.chebyshev.chebder(cT.T, scl=2.0 / _CHEB_STEP_M).T
+        cdT = np.concatenate([cdT, np.zeros((cdT.shape[0], 1))], axis=1)
+        _CHEB[width_m] = (edges, np.stack([cT, cdT, cp]))  # (3, intervals, n)
+    return _CHEB[width_m]
+
+
+def _clenshaw(c, t):
+    """sum_k c[..., k] T_k(t) for coefficient rows ``c`` (..., n) and points ``t`` (...)."""
+    b1 = np.zeros_like(t)
+    b2 = np.zeros_like(t)
+    t2 = 2.0 * t
+    for k in range(c.shape[-1] - 1, 0, -1):
+        b1, b2 = c[..., k] + t2 * b1 - b2, b1
+    return c[..., 0] + t * b1 - b2
+
+
 def atmosphere(h_m, geopotential: bool = True, check: bool = True, width_m: float = WIDTH_M):
     """Smooth-fit temperature, pressure, density, speed of sound and dT/dh at geometric h.
 
-    Same signature and returns as :func:`shooting.models.atmosphere.atmosphere`.
+    Same signature and returns as :func:`shooting.models.atmosphere.atmosphere`.  Evaluated
+    from per-500-m Chebyshev series of T_s, dT_s/dH and ln p_s (degree 14, built once from the
+    quadrature definition in the module docstring; analytic in H, hence complex-step safe).
 
     Parameters
     ----------
@@ -150,13 +203,11 @@ def atmosphere(h_m, geopotential: bool = True, check: bool = True, width_m: floa
     if check:
         _check_altitude(h)
     H = geopotential_altitude(h, geopotential)
-    knots, G, bias = _table(width_m)
-    k = np.clip(np.floor(np.real(H) / _KNOT_M).astype(int), 0, len(knots) - 2)
-    Hk = knots[k]
-    step = 0.5 * (1.0 + np.tanh(0.5 * (H[..., None] - _HB) / width_m))
-    integral = G[k] + _inv_T_integral_fine(Hk, H, width_m) - (bias * step).sum(-1)
-    T, dT_dH = temperature_gp(H, width_m)
-    p = P0_PA * np.exp(-_C_HYD * integral)
+    edges, C = _chebyshev_tables(width_m)
+    k = np.clip(np.floor(np.real(H) / _CHEB_STEP_M).astype(int), 0, edges.size - 2)
+    t = (H - (edges[k] + 0.5 * _CHEB_STEP_M)) / (0.5 * _CHEB_STEP_M)
+    T, dT_dH, lnp = _clenshaw(C[:, k], t)  # the three series in one pass
+    p = np.exp(lnp)
     rho = p / (R_AIR * T)
     a = np.sqrt(GAMMA_AIR * R_AIR * T)
     dH_dh = (R0_GEOPOTENTIAL / (R0_GEOPOTENTIAL + h)) ** 2 if geopotential else 1.0 + 0.0 * h
