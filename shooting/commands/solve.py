@@ -48,7 +48,20 @@ def format_result(res) -> str:
     """A readable summary table of one :class:`~shooting.problems.cruise_solve.CruiseResult`."""
     rows = [["status", f"{res['status']} ({'optimal extremal' if res.get('optimal') else 'not an optimum'})"],
             ["message", res["message"]]]
-    if "J_kg_m" in res:
+    if res.get("status") == 4:
+        rows += [["J (zero-fuel glide), kg/m", _fmt(res["J_kg_m"])],
+                 ["energy-corrected J (glide), kg/m", _fmt(res["energy_corrected_J_kg_m"])],
+                 ["J seed (P5 set, own end state), kg/m", _fmt(res["seed_J_kg_m"])],
+                 ["energy-corrected J of the seed, kg/m", _fmt(res["seed"]["energy"]["energy_corrected_J_kg_m"])],
+                 ["J steady (same mean Mach, mass-varying), kg/m", _fmt(res.get("J_ss_kg_m"))],
+                 ["energy-corrected savings vs steady: glide / seed, %",
+                  f"{_fmt(res.get('energy_corrected_savings_pct'), '{:.2f}')} / "
+                  f"{_fmt(res.get('seed_energy_corrected_savings_pct'), '{:.2f}')}"],
+                 ["energy change e(r_f)/e(0) - 1", f"{res['energy']['relative_change']:.4f}"],
+                 ["paper: J_p, J_ss kg/m, savings %",
+                  f"{res['paper']['J_p_kg_m']}, {res['paper']['J_ss_kg_m']}, {res['paper']['savings_pct']} (reference)"],
+                 ["terminal defect", f"{res['periodicity_defect']:.2e}"]]
+    elif "J_kg_m" in res:
         c = res["checks"]
         rows += [["J exact (smooth atmosphere), kg/m", _fmt(res["J_kg_m"])],
                  ["J exact (US 1976), kg/m", _fmt(res.get("J_us1976_kg_m"))],
@@ -89,6 +102,9 @@ def _plot(res, path):
     fig, axes = plt.subplots(3, 2, figsize=(10, 9), sharex=True)
     seed = res["seed_trajectory"]
     for ax, (k, lab, f) in zip(axes.ravel(), panels):
+        if k not in h:
+            ax.set_visible(False)
+            continue
         ax.plot(r, h[k] * f, label="exact")
         if k in ("h_m", "mach", "alpha_deg"):
             ax.plot(seed.r / 1e3, {"h_m": seed.h, "mach": seed.mach, "alpha_deg": seed.alpha_deg}[k] * f, "--",

@@ -86,6 +86,9 @@ MESSAGES = {
        "repaired seed, more nodes, or continuation from an easier case.",
     3: "Converged, but a necessary-condition check failed ({detail}). Try: a tighter integrator "
        "tolerance or more nodes.",
+    4: "Degenerate problem: an engine-off glide meets the end conditions, so the minimum fuel is zero "
+       "(every such glide is optimal; MODEL.md item 3). J = 0 is bought entirely by the energy drawn "
+       "down over the period: compare the energy-corrected fuel per range with steady cruise.",
 }
 
 
@@ -98,7 +101,9 @@ class CruiseResult(OptimizeResult):
                 "seed_J_kg_m", "seed_J_us1976_kg_m", "seed_periodicity_defect", "energy_corrected_J_kg_m",
                 "savings_pct", "savings_vs_seed_pct", "J_ss_kg_m", "steady", "periodicity_defect",
                 "engine_residual", "iterations", "nfev", "solve_time_s", "us1976_solve_time_s",
-                "r_f_m", "r_u_m", "r_d_m", "switches_m", "mean_mach", "nu", "energy", "checks",
+                "r_f_m", "r_u_m", "r_d_m", "switches_m", "mean_mach", "nu", "energy", "checks", "route",
+                "continuation", "phase", "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
+                "glide_alpha_law_deg",
                 "seed", "paper", "atmosphere", "us1976", "histories_max", "model"]
         return {k: self[k] for k in keys if k in self}
 
@@ -420,7 +425,7 @@ def _strip_switch_nodes(x, y, p, ns):
 #: case (the route of MODEL.md / issue 6: constant to variable speed of sound, constant to varying
 #: mass, fixed to free r_f), then in the mean Mach number down to the seed's energy level
 ROUTES = {"periodic-P1": "seed", "periodic-P2": "periodic-P1", "periodic-P3": "periodic-P2",
-          "periodic-P4": "periodic-P3", "damped-P5": "seed"}
+          "periodic-P4": "periodic-P3", "damped-P5": "glide"}
 
 
 def _case_setup(name, base, params, free_range, seed_cache):
@@ -570,6 +575,10 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
     route = route or ROUTES[name]
     fit, steps = None, []
     t0 = time.perf_counter()
+    if route == "glide":
+        if case.kind != "damped":
+            raise InputError("route", "glide for a periodic case", "seed or a case name")
+        return _glide_result(name, case, cfg, sp, seed, defect0, t_seed, sinks)
     if route == "seed":
         if case.kind == "periodic":
             phase = phase or DEFAULT_PHASE[name]
@@ -644,6 +653,59 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
         solution_cache[name] = out
     if both_atmospheres:
         _us1976(out, ocp, bc, res, p, case, tol, max_iter, sinks, name, verbose)
+    return out
+
+
+def _seed_energy(seed: SeedTrajectory, cfg: ModelConfig):
+    """Energy change of a seed trajectory and its energy-corrected fuel per range."""
+    e0 = float(specific_energy(seed.h[0], seed.V[0], cfg))
+    ef = float(specific_energy(seed.h[-1], seed.V[-1], cfg))
+    eq = float(np.mean(seed.m) * (e0 - ef) / (cfg.g0_m_s2 * cfg.isp_s * np.mean(seed.V)))
+    return dict(e0_J_kg=e0, ef_J_kg=ef, delta_e_J_kg=e0 - ef, fuel_equivalent_kg=eq,
+                energy_corrected_J_kg_m=seed.J_kg_m + eq / seed.r_f, relative_change=(ef - e0) / e0)
+
+
+def _glide_result(name, case, cfg, sp, seed, defect0, t_seed, sinks):
+    """damped-P5: the zero-fuel glide that meets the end conditions (see cruise_damped)."""
+    from .cruise_damped import solve_glide
+
+    x0, h_f, gamma_f = _damped_ends(sp, seed, cfg)
+    ratio0 = ke_pe_ratio(x0[0], x0[1], cfg)
+    t0 = time.perf_counter()
+    g = solve_glide(cfg, x0, h_f, gamma_f, ratio0, sp["r_f_m"], seed=seed, sinks=sinks)
+    out = CruiseResult(case=name, kind=case.kind, route="glide", seed_trajectory=seed, seed_params=sp,
+                       seed_time_s=t_seed, solve_time_s=time.perf_counter() - t0, iterations=g["iterations"],
+                       nfev=0, atmosphere="smooth", model=cfg.as_dict(), seed_J_kg_m=seed.J_kg_m,
+                       seed_periodicity_defect=float(defect0), continuation=[],
+                       paper={k: TABLE5[case.seed_case][k] for k in ("J_p_kg_m", "J_ss_kg_m", "savings_pct")})
+    se = _seed_energy(seed, cfg)
+    out["seed"] = dict(params=sp, mean_mach=seed.mean_mach, repaired=False, energy=se,
+                       ke_pe_end_over_start=float(ke_pe_ratio(seed.h[-1], seed.V[-1], cfg) / ratio0))
+    if not g["success"]:
+        out.update(status=2, success=False, optimal=False, message=MESSAGES[2].format(detail=g["message"]))
+        return out
+    hist = g["histories"]
+    mach = float(np.trapezoid(hist["mach"], hist["tau"]))
+    steady = dict(mach=mach)
+    opt = optimal_altitude(mach, cfg, cfg.vehicle.mass0_kg)
+    sc = steady_cruise_mass_varying(opt.h_m, mach, sp["r_f_m"], cfg, cfg.vehicle.mass0_kg)
+    steady.update(h_m=opt.h_m, J_ss_kg_m=sc.fuel_per_range_kg_m if sc.feasible else None, range_m=sp["r_f_m"])
+    Jss = steady["J_ss_kg_m"]
+    Jc = g["energy_corrected_J_kg_m"]
+    out.update(status=4, success=True, optimal=True, message=MESSAGES[4], J_kg_m=0.0, energy_corrected_J_kg_m=Jc,
+               periodicity_defect=g["terminal_defect"], energy=g["energy"], histories=hist, r_f_m=sp["r_f_m"],
+               switches_m=[], r_u_m=None, r_d_m=None, mean_mach=mach, steady=steady, J_ss_kg_m=Jss,
+               savings_pct=None if Jss is None else 100.0,
+               energy_corrected_savings_pct=None if Jss is None else 100.0 * (1.0 - Jc / Jss),
+               seed_energy_corrected_savings_pct=None if Jss is None else
+               100.0 * (1.0 - se["energy_corrected_J_kg_m"] / Jss),
+               savings_vs_seed_pct=100.0, glide_alpha_law_deg=g["params"],
+               checks=dict(terminal_defect=g["terminal_defect"], fuel_nonnegative_bound="J = 0 is the global minimum"),
+               histories_max=dict(heating_W_cm2=float(hist["heating_W_cm2"].max()),
+                                  load_factor=float(hist["load_factor"].max()),
+                                  alpha_deg_range=[float(hist["alpha_deg"].min()), float(hist["alpha_deg"].max())],
+                                  h_m_range=[float(hist["h_m"].min()), float(hist["h_m"].max())],
+                                  mach_range=[float(hist["mach"].min()), float(hist["mach"].max())]))
     return out
 
 
