@@ -38,7 +38,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # report unknown options against the command, with the options it takes
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        sp = sub.choices[args.command]
+        opts = sorted({o for a in sp._actions for o in a.option_strings if o.startswith("--")})
+        sp.error(f"unrecognized arguments: {' '.join(extra)} (allowed options: {' '.join(opts)})")
     try:
         rc = args.func(args)
     except InputError as exc:
