@@ -46,8 +46,7 @@ def _fmt(v, f="{:.7f}"):
 
 def format_result(res) -> str:
     """A readable summary table of one :class:`~shooting.problems.cruise_solve.CruiseResult`."""
-    rows = [["status", f"{res['status']} ({'optimal extremal' if res.get('optimal') else 'not an optimum'})"],
-            ["message", res["message"]]]
+    rows = [["status", f"{res['status']} ({'optimal' if res.get('optimal') else 'not an optimum'})"]]
     if res.get("status") == 4:
         rows += [["J (zero-fuel glide), kg/m", _fmt(res["J_kg_m"])],
                  ["energy-corrected J (glide), kg/m", _fmt(res["energy_corrected_J_kg_m"])],
@@ -85,7 +84,7 @@ def format_result(res) -> str:
     rows += [["iterations, evaluations, solve time s",
               f"{res['iterations']}, {res['nfev']}, {res['solve_time_s']:.1f}"],
              ["route", res.get("route", "seed")]]
-    return format_table(rows, [res["case"], "value"])
+    return format_table(rows, [res["case"], "value"]) + "\n" + res["message"]
 
 
 def _plot(res, path):

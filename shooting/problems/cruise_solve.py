@@ -40,7 +40,7 @@ from .cruise_seed import (SeedTrajectory, costate_seed, fly_profile, harmonic_pr
 from .cruise_tpbvp import CruiseOCP, R_REF_M
 from .paper import TABLE5
 
-__all__ = ["CruiseCase", "CASES", "CruiseResult", "MESSAGES", "prepare_seed", "solve_case",
+__all__ = ["CruiseCase", "CASES", "CruiseResult", "MESSAGES", "prepare_seed", "solve_case", "polish", "ROUTES",
            "periodic_bc", "damped_bc", "fd_bc_jac", "integrate_solution", "SEED_KEYS"]
 
 SEED_KEYS = ("h_a_m", "h_b_m", "h_c_m", "r_f_m", "M0", "r_u_m", "r_d_m", "eta")
@@ -96,7 +96,8 @@ class CruiseResult(OptimizeResult):
     """Result of :func:`solve_case` (an ``OptimizeResult``; see :meth:`summary` for the keys)."""
 
     def summary(self) -> dict:
-        """The JSON-able summary used by ``shooting solve --json``."""
+        """The JSON-able summary used by ``shooting solve --json`` (``restart`` holds what
+        :func:`polish` needs to re-converge the solution directly)."""
         keys = ["case", "status", "success", "message", "optimal", "J_kg_m", "J_us1976_kg_m",
                 "seed_J_kg_m", "seed_J_us1976_kg_m", "seed_periodicity_defect", "energy_corrected_J_kg_m",
                 "savings_pct", "savings_vs_seed_pct", "J_ss_kg_m", "steady", "periodicity_defect",
@@ -105,7 +106,13 @@ class CruiseResult(OptimizeResult):
                 "continuation", "phase", "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
                 "glide_alpha_law_deg",
                 "seed", "paper", "atmosphere", "us1976", "histories_max", "model"]
-        return {k: self[k] for k in keys if k in self}
+        out = {k: self[k] for k in keys if k in self}
+        if "y0" in self and self.get("ocp") is not None:
+            o = self["ocp"]
+            out["restart"] = dict(y0=np.asarray(self["y0"]).tolist(), p=np.asarray(self["p"]).tolist(),
+                                  throttle=list(o.throttle), mean_mach=o.mean_mach, r_f_m=o.r_f_m,
+                                  phase=self.get("phase"))
+        return out
 
 
 # ------------------------------------------------------------------------------------------
@@ -653,6 +660,39 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
         solution_cache[name] = out
     if both_atmospheres:
         _us1976(out, ocp, bc, res, p, case, tol, max_iter, sinks, name, verbose)
+    return out
+
+
+def polish(name: str, restart: dict, base: ModelConfig = DEFAULT, *, tol: float = 1e-10, max_iter: int = 20,
+           sinks=None, n_nodes: int = 12, seed_cache: dict | None = None, verbose: int = 0) -> CruiseResult:
+    """Re-converge a periodic case from a stored solution (``CruiseResult.summary()["restart"]``).
+
+    The initial state ``y0`` and parameters ``p`` are integrated forward to give the nodes; the
+    engine then converges in a few iterations.  The result is checked like :func:`solve_case`'s.
+    """
+    case, cfg, sp, seed, defect0, t_seed = _case_setup(name, base, None, None, seed_cache)
+    if case.kind != "periodic":
+        raise InputError("case", f"{name!r} is not periodic", "periodic-P1 ... periodic-P4")
+    ocp = _ocp_for(case, cfg, seed, cfg.vehicle.mass0_kg, tuple(restart["throttle"]))
+    ocp = dataclasses.replace(ocp, mean_mach=restart["mean_mach"], r_f_m=restart["r_f_m"])
+    y0, p = np.asarray(restart["y0"], float), np.asarray(restart["p"], float)
+    tr = integrate_solution(ocp, y0, p, per_arc=n_nodes)
+    x, idx = np.unique(np.round(tr["tau"], 13), return_index=True)
+    x, y = _strip_switch_nodes(x, tr["Y"][:, idx], p, ocp.n_switch)
+    bc = periodic_bc(ocp, restart["phase"])
+    t0 = time.perf_counter()
+    res = _engine_solve(ocp, bc, x, y, p, tol, max_iter, sinks, name, verbose)
+    out = CruiseResult(case=name, kind=case.kind, ocp=ocp, engine=res, seed_trajectory=seed, seed_params=sp,
+                       seed_time_s=t_seed, solve_time_s=time.perf_counter() - t0, iterations=int(res.niter),
+                       nfev=int(res.nfev), engine_residual=float(res.residual_norm), atmosphere="smooth",
+                       model=cfg.as_dict(), phase=restart["phase"], route="restart", continuation=[],
+                       seed_J_kg_m=seed.J_kg_m, seed_periodicity_defect=float(defect0),
+                       paper={k: TABLE5[case.seed_case][k] for k in ("J_p_kg_m", "J_ss_kg_m", "savings_pct")},
+                       seed=dict(params=sp, mean_mach=seed.mean_mach, repaired=True))
+    if not res.success:
+        out.update(status=2, success=False, optimal=False, message=MESSAGES[2].format(detail=res.message))
+        return out
+    _finish(out, ocp, bc, res.y[:, 0], np.asarray(res.p, float), case)
     return out
 
 

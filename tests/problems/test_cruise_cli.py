@@ -1,0 +1,28 @@
+"""`shooting solve`: JSON keys, table, exit codes, telemetry files."""
+import json
+
+import pytest
+
+from shooting.cli import main
+
+
+def test_solve_damped_json(capsys, tmp_path):
+    mcap = tmp_path / "p5.mcap"
+    rc = main(["solve", "--case", "damped-P5", "--json", "--mcap", str(mcap), "--out", str(tmp_path)])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    for k in ("status", "success", "periodicity_defect", "J_kg_m", "seed_J_kg_m", "energy_corrected_J_kg_m",
+              "savings_pct", "iterations"):
+        assert k in out
+    assert out["J_kg_m"] == 0.0 and out["status"] == 4
+    assert mcap.exists() and mcap.stat().st_size > 0
+    assert (tmp_path / "damped-P5.json").exists() and (tmp_path / "damped-P5.png").exists()
+
+
+def test_solve_table_and_bad_case(capsys):
+    rc = main(["solve", "--case", "damped-P5"])
+    text = capsys.readouterr().out
+    assert rc == 0 and "energy-corrected" in text
+    with pytest.raises(SystemExit) as e:
+        main(["solve", "--case", "periodic-P9"])
+    assert e.value.code == 2
