@@ -27,7 +27,7 @@ def main(argv=None):
         os.makedirs(logs, exist_ok=True)
         with open_sinks(mcap=os.path.join(logs, f"solve-{name}.mcap"), rrd=os.path.join(logs, f"solve-{name}.rrd"),
                         name=f"solve-{name}") as sink:
-            res = solve_case(name, sinks=sink, seed_cache=seeds, solution_cache=sols,
+            res = solve_case(name, sinks=sink, seed_cache=seeds, solution_cache=sols, compare=True,
                              log=lambda s: print(s, file=sys.stderr, flush=True))
         write_outputs(res, os.path.join(args.out, "exact"))
         print(format_result(res), "\n", flush=True)

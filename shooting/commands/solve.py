@@ -35,6 +35,8 @@ def register(sub):
     p.add_argument("--no-us1976", action="store_true",
                    help="skip the re-solve under the tabulated 1976 standard atmosphere")
     p.add_argument("--out", metavar="DIR", help="also write <case>.json and <case>.png (histories) here")
+    p.add_argument("--compare", action="store_true",
+                   help="periodic cases: also solve at the parameterized optimum's energy level and compare")
     add_log_arguments(p)
     add_model_arguments(p)
     p.set_defaults(func=run)
@@ -81,6 +83,13 @@ def format_result(res) -> str:
                  ["energy change e(r_f) - e(0), J/kg", f"{-res['energy']['delta_e_J_kg']:.4g}"],
                  ["max heating W/cm^2, max load factor",
                   f"{res['histories_max']['heating_W_cm2']:.0f}, {res['histories_max']['load_factor']:.2f}"]]
+    pz = res.get("parameterized")
+    if pz and "J_exact_us1976_kg_m" in pz:
+        rows += [["parameterized optimum (issue 3, US 1976): J, mean Mach",
+                  f"{pz['J_kg_m']:.7f}, {pz['mean_mach']:.4f}"],
+                 ["exact at that energy level (US 1976), kg/m",
+                  f"{pz['J_exact_us1976_kg_m']:.7f} ({pz['savings_vs_parameterized_pct']:.2f} % less; "
+                  f"{'not worse' if pz['not_worse'] else 'WORSE'})"]]
     rows += [["iterations, evaluations, solve time s",
               f"{res['iterations']}, {res['nfev']}, {res['solve_time_s']:.1f}"],
              ["route", res.get("route", "seed")]]
@@ -134,7 +143,8 @@ def run(args) -> int:
     cfg = model_from_args(args)
     with open_sinks(mcap=args.mcap, rrd=args.rrd, name=f"solve-{args.case}") as sink:
         progress = None if args.json else (lambda s: print(s, file=sys.stderr, flush=True))
-        res = solve_case(args.case, cfg, sinks=sink, both_atmospheres=not args.no_us1976, log=progress)
+        res = solve_case(args.case, cfg, sinks=sink, both_atmospheres=not args.no_us1976, log=progress,
+                         compare=args.compare)
     if args.out:
         write_outputs(res, args.out)
     if args.json:
@@ -159,7 +169,7 @@ def solve_all(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, p
         if log:
             log(f"[exact] {name} ...")
         with ctx as sink:
-            res = solve_case(name, cfg, sinks=sink, seed_cache=seeds, solution_cache=sols, log=log)
+            res = solve_case(name, cfg, sinks=sink, seed_cache=seeds, solution_cache=sols, log=log, compare=True)
         write_outputs(res, os.path.join(out_dir, "exact"))
         out[name] = res
     return out
@@ -168,8 +178,9 @@ def solve_all(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, p
 def format_report(results: dict) -> str:
     """Markdown section: the paper, the parameterized seeds and the exact solutions side by side."""
     rows = ["| case | paper J_p (ref.) | paper savings % (ref.) | seed J (repaired) | exact J smooth | exact J US1976 "
-            "| steady J (same mean Mach) | savings vs steady % | vs seed % | energy-corr. J | defect | status |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "| steady J (same mean Mach) | savings vs steady % | vs seed % | energy-corr. J | defect | status "
+            "| param. optimum J (its mean Mach) | exact J there (US1976) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in results.items():
         pp = r["paper"]
         rows.append("| " + " | ".join([
@@ -177,7 +188,10 @@ def format_report(results: dict) -> str:
             _fmt(r.get("J_us1976_kg_m")), _fmt(r.get("J_ss_kg_m")), _fmt(r.get("savings_pct"), "{:.2f}"),
             _fmt(r.get("savings_vs_seed_pct"), "{:.2f}"), _fmt(r.get("energy_corrected_J_kg_m")),
             _fmt(r.get("periodicity_defect"), "{:.1e}"),
-            "optimal" if r.get("optimal") else f"status {r['status']}"]) + " |")
+            "optimal" if r.get("optimal") else f"status {r['status']}",
+            (f"{r['parameterized']['J_kg_m']:.7f} ({r['parameterized']['mean_mach']:.3f})"
+             if r.get("parameterized") else "-"),
+            _fmt((r.get("parameterized") or {}).get("J_exact_us1976_kg_m"))]) + " |")
     cm = CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT["unconstrained"]
     text = "\n".join(rows)
     text += (f"\n\nReference (not a target): Chuang and Morimoto's unconstrained optimal periodic solution "

@@ -41,6 +41,7 @@ from .cruise_tpbvp import CruiseOCP, R_REF_M
 from .paper import TABLE5
 
 __all__ = ["CruiseCase", "CASES", "CruiseResult", "MESSAGES", "prepare_seed", "solve_case", "polish", "ROUTES",
+           "compare_with_parameterized",
            "periodic_bc", "damped_bc", "fd_bc_jac", "integrate_solution", "SEED_KEYS"]
 
 SEED_KEYS = ("h_a_m", "h_b_m", "h_c_m", "r_f_m", "M0", "r_u_m", "r_d_m", "eta")
@@ -104,7 +105,7 @@ class CruiseResult(OptimizeResult):
                 "engine_residual", "iterations", "nfev", "solve_time_s", "us1976_solve_time_s",
                 "r_f_m", "r_u_m", "r_d_m", "switches_m", "mean_mach", "nu", "energy", "checks", "route",
                 "continuation", "phase", "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
-                "glide_alpha_law_deg",
+                "glide_alpha_law_deg", "parameterized",
                 "seed", "paper", "atmosphere", "us1976", "histories_max", "model"]
         out = {k: self[k] for k in keys if k in self}
         if "y0" in self and self.get("ocp") is not None:
@@ -540,7 +541,8 @@ def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, t
 def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = None, params: dict | None = None,
                phase: str | None = None, free_range: bool | None = None, tol: float = 1e-10, max_iter: int = 40,
                nodes_per_arc: int = 10, sinks=None, both_atmospheres: bool = True, seed_cache: dict | None = None,
-               solution_cache: dict | None = None, perturb=None, verbose: int = 0, log=None) -> CruiseResult:
+               solution_cache: dict | None = None, perturb=None, verbose: int = 0, log=None,
+               compare: bool = False) -> CruiseResult:
     """Solve one exact case.
 
     Parameters
@@ -572,6 +574,9 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
         ``perturb(x, y, p) -> (x, y, p)`` applied to the initial guess (robustness tests).
     log : callable, optional
         ``log(text)`` for progress messages.
+    compare : bool
+        Periodic cases: also solve at the energy level of the parameterized optimum and compare
+        (:func:`compare_with_parameterized`; result key ``parameterized``).
 
     Returns
     -------
@@ -660,6 +665,60 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
         solution_cache[name] = out
     if both_atmospheres:
         _us1976(out, ocp, bc, res, p, case, tol, max_iter, sinks, name, verbose)
+    if compare and out.success and case.kind == "periodic":
+        out["parameterized"] = compare_with_parameterized(out, base, tol=tol, log=log)
+    return out
+
+
+def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT, *, mode: str = "fixed_M0",
+                               tol: float = 1e-10, max_iter: int = 30, log=None) -> dict:
+    """The exact optimum at the energy level of the parameterized optimum (issue 3), side by side.
+
+    The parameterized optimum (``shooting.problems.parameterized.parameterized_optimum``,
+    ``mode`` "fixed_M0": M0 held at the paper's value) is evaluated in the 1976 standard; its
+    range-mean Mach number M_p is the energy level.  The exact solution is continued in the
+    mean Mach number to M_p (smooth atmosphere) and re-solved under the 1976 standard, so
+    that both J are in the same model at the same energy level and r_f.  An optimal solution
+    cannot lose to a suboptimal one: ``not_worse`` says whether that holds.
+    """
+    from .parameterized import parameterized_optimum
+
+    case = CASES[res["case"]]
+    d = parameterized_optimum(case.seed_case, mode, None if base == DEFAULT else case_config(case.seed_case, base))
+    tr = d["trajectory"]
+    M_p = float(np.trapezoid(tr.mach, tr.r_m) / (tr.r_m[-1] - tr.r_m[0]))
+    J_p = float(d["summary"]["J_kg_m"])
+    out = dict(mode=mode, source=d["source"], params=d["params"], J_kg_m=J_p, mean_mach=M_p,
+               r_f_m=float(d["params"]["r_f_m"]))
+    if not res.get("success") or res["kind"] != "periodic":
+        return out
+    ocp, p = res["ocp"], res["p"]
+    x, y = _strip_switch_nodes(res.engine.x, res.engine.y, p, ocp.n_switch)
+    if log:
+        log(f"{res['case']}: continuation to the parameterized optimum's mean Mach {M_p:.4f}")
+    o, r, steps = continuation_mean_mach(ocp, res["phase"], x, y, p, M_p, tol, max_iter, log=log)
+    out["continuation"] = [dict(mean_mach=a, success=b, iterations=c) for a, b, c in steps]
+    if not r.success:
+        out.update(success=False, message=r.message)
+        return out
+    out["J_exact_smooth_kg_m"] = float(r.y[o.iJ, -1] * o.scales.J_kg_m)
+    traj = integrate_solution(o, r.y[:, 0], np.asarray(r.p, float))
+    if traj["success"]:
+        chk = necessary_conditions(o, histories(o, traj, np.asarray(r.p, float)))
+        chk["closure_defect"] = _defect(o, r.y[:, 0], traj["y_end"], "periodic")
+        out["checks"] = chk
+        out["optimal"] = bool(chk["passed"] and chk["closure_defect"] < 1e-9)
+    o76 = dataclasses.replace(o, cfg=o.cfg.replace(atmosphere="us1976"))
+    xx, yy = _strip_switch_nodes(r.x, r.y, r.p, o.n_switch)
+    r76 = _engine_solve(o76, periodic_bc(o76, res["phase"]), xx, yy, r.p, tol, max_iter, None,
+                        res["case"] + " (us1976, parameterized level)", 0)
+    out["success"] = bool(r76.success)
+    if r76.success:
+        J76 = float(r76.y[o.iJ, -1] * o.scales.J_kg_m)
+        out.update(J_exact_us1976_kg_m=J76, savings_vs_parameterized_pct=100.0 * (1.0 - J76 / J_p),
+                   not_worse=bool(J76 <= J_p * (1.0 + 1e-9)), r_f_exact_m=float(o76.r_f(r76.p)))
+    else:
+        out["message"] = r76.message
     return out
 
 
@@ -829,7 +888,7 @@ def _us1976(out, ocp, bc_smooth, res, p, case, tol, max_iter, sinks, name, verbo
         bc = damped_bc(ocp76, x0, h_f, gamma_f)
     x, y = _strip_switch_nodes(res.x, res.y, p, ocp.n_switch)
     t0 = time.perf_counter()
-    r76 = _engine_solve(ocp76, bc, x, y, p, tol, max_iter, sinks, name + " (us1976)", verbose)
+    r76 = _engine_solve(ocp76, bc, x, y, p, tol, min(max_iter, 20), sinks, name + " (us1976)", verbose)
     out["us1976_solve_time_s"] = time.perf_counter() - t0
     seed76 = fly_profile(out["seed_params"], ocp76.cfg, case.mass_varying, ocp.mass0_kg)
     out["seed_J_us1976_kg_m"] = seed76.J_kg_m

@@ -1,0 +1,84 @@
+"""Exact P2-P4 re-converged from stored solutions: necessary conditions and the results of issue 6.
+
+The stored initial states come from the continuation routes of ``solve_case`` (P1 -> P2 -> P3 -> P4,
+several minutes); ``polish`` re-converges them in a few Newton iterations.  Set
+SHOOTING_SLOW_TESTS=1 to run the full routes from the seeds as well.
+"""
+import os
+
+import numpy as np
+import pytest
+
+from shooting.problems.cruise_solve import polish, solve_case
+
+#: summary()["restart"] and J of each converged case (default model)
+STORED = {
+    "periodic-P2": dict(
+        restart=dict(y0=[3.901435749696015, 4.721285689941797, 0.171452811287096, -0.092232135133215, -4.488368669998256, -0.25395600703915105, 0.0, 0.0],
+                     p=[0.510709873876709, 0.26732002859875037],
+                     throttle=[1.0, 0.0], mean_mach=14.928485836690209, r_f_m=1194041.0,
+                     phase='switch'),
+        J_kg_m=0.0016161081340909853),
+    "periodic-P3": dict(
+        restart=dict(y0=[3.920608629435804, 4.7398283364048375, 0.1500419541244745, 8.993, -0.09125554546762946, -4.385624824627972, -0.2514969402444339, 0.18903468819109367, 0.0, 0.0],
+                     p=[0.49858092459361475, 0.25866236913162133],
+                     throttle=[1.0, 0.0], mean_mach=14.970888456273478, r_f_m=1194041.0,
+                     phase='switch'),
+        J_kg_m=0.001585630417588318),
+    "periodic-P4": dict(
+        restart=dict(y0=[4.210989463082124, 4.8406363377843205, 0.061532066278421775, 8.993, -0.0703685058182393, -3.647757611958729, -0.2209466767703952, 0.18529367199391866, 0.0, 0.0],
+                     p=[0.5132062524845088, 0.2548283393164061, 1.4281221316842903],
+                     throttle=[1.0, 0.0], mean_mach=15.251292831350854, r_f_m=1194041.0,
+                     phase='switch'),
+        J_kg_m=0.0015182601305075076),
+}
+
+_SEEDS = {}
+
+
+@pytest.fixture(scope="module", params=list(STORED))
+def solved(request):
+    name = request.param
+    return name, polish(name, STORED[name]["restart"], seed_cache=_SEEDS)
+
+
+def test_converges_with_tight_defect(solved):
+    name, r = solved
+    assert r.status == 0 and r.success, r.message
+    assert r.periodicity_defect <= 1e-9
+    assert r.iterations <= 8
+    assert r.J_kg_m == pytest.approx(STORED[name]["J_kg_m"], rel=1e-8)
+
+
+def test_necessary_conditions(solved):
+    _, r = solved
+    c = r.checks
+    assert c["dH_dalpha_max_deg"] < 1e-10 and c["alpha_minimum"]
+    assert c["switching_sign_ok"] and c["switching_wrong_sign_max"] < 1e-7
+    assert c["hamiltonian_relative_variation"] < 1e-9
+    assert not c["singular_arc"]
+
+
+def test_beats_seed_and_steady(solved):
+    name, r = solved
+    assert r.J_kg_m < r.seed_J_kg_m  # the repaired parameterized seed, same mean Mach and r_f
+    assert r.J_kg_m < r.J_ss_kg_m  # steady cruise at the same mean Mach
+    assert abs(r.mean_mach - r.seed["mean_mach"]) < 1e-10
+    if name != "periodic-P2":  # mass varies: m not periodic, lam_m(r_f) = 0
+        h = r.histories
+        assert h["mass_kg"][0] == pytest.approx(89_930.0, rel=1e-12)
+        assert h["mass_kg"][-1] < h["mass_kg"][0]
+        assert abs(h["costates"][3][-1]) < 1e-9
+    if name == "periodic-P4":  # r_f free: transversality H = J + nu M_bar
+        assert r.r_f_m != pytest.approx(1_271_072.0, rel=1e-3)
+        H0 = r.histories["hamiltonian"][0]
+        assert H0 == pytest.approx(r.J_kg_m / 1e-3 + r.nu * r.mean_mach, rel=1e-9)
+
+
+@pytest.mark.skipif(not os.environ.get("SHOOTING_SLOW_TESTS"), reason="minutes: set SHOOTING_SLOW_TESTS=1")
+def test_routes_from_the_seeds_reach_the_stored_solutions():
+    seeds, sols = {}, {}
+    for name in STORED:
+        r = solve_case(name, both_atmospheres=False, seed_cache=seeds, solution_cache=sols)
+        assert r.success, r.message
+        assert r.J_kg_m == pytest.approx(STORED[name]["J_kg_m"], rel=1e-8)
