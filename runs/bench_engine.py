@@ -129,6 +129,43 @@ def bench_problem(name, make, rtols, repeat, jac=True):
     return rows
 
 
+#: poor guesses (globalization): the mu = 1 cycle shape for larger mu; reference periods from
+#: converged solves at rtol 1e-10 (ours and scipy's agree to 1e-8)
+POOR_GUESSES = {
+    "van_der_pol_mu3 from the mu1 cycle, T0 8.9": (lambda: ex.van_der_pol(3.0, m=20, period_guess=8.9), 8.8590955),
+    "van_der_pol_mu5 from the mu1 cycle, T0 7.5": (lambda: ex.van_der_pol(5.0, m=20, period_guess=7.5), 11.6122307),
+}
+
+
+def bench_poor_guess(name, make, period, repeat, jac=True, max_iter=150):
+    """Ours (defaults, larger max_iter) and scipy (tol 1e-6) from the same poor guess."""
+    pr = make()
+
+    def ours():
+        return solve_bvp(**pr.args(jac), max_iter=max_iter)
+
+    def theirs():
+        return scipy_solve_bvp(pr.fun, pr.bc, pr.x, pr.y, pr.p, fun_jac=pr.fun_jac if jac else None,
+                               bc_jac=pr.bc_jac if jac else None, tol=1e-6, max_nodes=200000)
+    res, sres = ours(), theirs()
+    t_ours, t_scipy = _best_time([ours, theirs], repeat)
+
+    def err(r):
+        return float(abs(r.p[0] - period)) if r.success else float("inf")
+    row = {"problem": name, "analytic_jacobians": jac, "poor_guess": True,
+           "ours": {"time_s": t_ours, "success": bool(res.success), "status": int(res.status),
+                    "period": float(res.p[0]), "error": err(res), "niter": int(res.niter),
+                    "nfev": int(res.nfev), "njev": int(res.njev), "nodes": int(res.x.size)},
+           "scipy": {"tol": 1e-6, "time_s": t_scipy, "success": bool(sres.success), "status": int(sres.status),
+                     "period": float(sres.p[0]), "error": err(sres), "niter": int(sres.niter),
+                     "nodes": int(sres.x.size)},
+           "time_ratio_scipy_over_ours": t_scipy / t_ours}
+    print(f"{name:44s} jac={'y' if jac else 'n'}  ours {t_ours * 1e3:8.1f} ms status {res.status} "
+          f"T {res.p[0]:.7f} it {res.niter:3d} nfev {res.nfev:3d} m {res.x.size:4d} | scipy {t_scipy * 1e3:7.1f} ms "
+          f"status {sres.status} T {sres.p[0]:.7f} m {sres.x.size:5d} | scipy/ours {t_scipy / t_ours:5.2f}")
+    return row
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7, help="timing rounds (best of)")
@@ -140,6 +177,8 @@ def main(argv=None):
     for name, make in PROBLEMS.items():
         for jac in (True, False):
             rows += bench_problem(name, make, rtols, repeat, jac)
+    poor = [bench_poor_guess(name, make, period, min(repeat, 3), jac)
+            for name, (make, period) in POOR_GUESSES.items() for jac in (True, False)]
     periodic = [r for r in rows if "periodic" in r["problem"] and r["scipy"]["matched_accuracy"]]
     ratios = [r["time_ratio_scipy_over_ours"] for r in periodic]
     summary = {
@@ -153,7 +192,7 @@ def main(argv=None):
                         "machine": platform.machine(), "cpus": os.cpu_count(),
                         "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
                         "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS")},
-        "repeat": repeat, "rows": rows, "summary": summary,
+        "repeat": repeat, "rows": rows, "poor_guess_rows": poor, "summary": summary,
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(out, indent=2))

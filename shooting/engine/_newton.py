@@ -166,6 +166,9 @@ class _Newton:
         self.refinements = 0
         self.niter = 0
         self.max_placed = opts.max_nodes
+        self.place = bool(opts.refine and opts.steps_per_segment)  # node placement for speed
+        self.placed = False  # the placement added nodes to the user's
+        self.initial = None  # (Shooting, z) of the user's nodes and guess
 
     # -- helpers -------------------------------------------------------------
     def evaluate(self, z, jac, trial=False):
@@ -200,7 +203,9 @@ class _Newton:
         """Node placement, then an integrable, well-conditioned initial evaluation with J."""
         opts = self.opts
         self.step_cap = None
-        if opts.refine and opts.steps_per_segment:
+        if self.initial is None:
+            self.initial = (self.sh, z)
+        if self.place:
             sh = self.sh
             rl = max(sh.rtol, opts.placement_rtol)
             probe = sh.loosened(rl, sh.atol * rl / sh.rtol)
@@ -213,9 +218,10 @@ class _Newton:
                     placed[0].rtol, placed[0].atol = sh.rtol, sh.atol
                     self.log("info", f"node placement: {sh.m} -> {placed[0].m} nodes")
                     self.sh, z = placed
+                    self.placed = True
         self.max_placed = min(opts.max_nodes, 4 * self.sh.m)
         ev = self._evaluate(self.sh, z, True)
-        if ev.ok and opts.refine and opts.steps_per_segment:
+        if ev.ok and self.place:
             m = self.sh.m
             z = self.stragglers(z, ev)  # a segment the placement made too long
             if self.sh.m != m:
@@ -237,7 +243,7 @@ class _Newton:
     def stragglers(self, z, ev):
         """Split segments that need more integrator steps than the others (lockstep balance)."""
         opts = self.opts
-        if not (opts.refine and opts.steps_per_segment and ev.ok):
+        if not (self.place and ev.ok):
             return z
         out = self.sh.split_at_steps(ev, opts.steps_per_segment)
         if out is None or out[0].m > self.max_placed:
@@ -355,9 +361,29 @@ class _Newton:
                 if not ev.ok:
                     return self.fail(ev, z)
                 continue
+            if self.placed:
+                # damping failed on the nodes placed for speed: restart from the guess on the
+                # user's nodes, whose longer segments let the flow itself carry the iterate
+                # (nonlinear elimination of the placed nodes; see docs/engine.md, Globalization)
+                res = self.coarse_restart()
+                if isinstance(res, Outcome):
+                    return res
+                z, ev = res
+                lin, fresh, lam_next, last_theta = None, False, 1.0, None
+                continue
             # damping failed with a fresh Jacobian: switch to the trust-region mode
             self.log("info", f"iteration {self.niter}: damped Newton failed, trust-region steps")
             radius = max(opts.lam_switch * ndz, 1e-3) * np.sqrt(z.size)
+
+    def coarse_restart(self):
+        """Back to the user's nodes and guess without placement for speed (-> (z, ev) or Outcome)."""
+        sh0, z0 = self.initial
+        self.log("info", f"iteration {self.niter}: damped Newton failed on {self.sh.m} placed nodes, "
+                 f"restarting from the guess on the {sh0.m} given nodes")
+        self.sh, self.place, self.placed = sh0, False, False
+        sh0.warm = None
+        z, ev = self.start(z0)
+        return ev if isinstance(ev, Outcome) else (z, ev)
 
     def dogleg(self, z, ev, dz, w, radius):
         """One dogleg trust-region trial on ``|F|^2/2`` in the scaled variables ``z w``.

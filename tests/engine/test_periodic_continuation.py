@@ -163,16 +163,26 @@ def test_van_der_pol_mu2_from_the_mu1_cycle():
     assert res.p[0] == pytest.approx(7.6298744, abs=1e-6)
 
 
-@pytest.mark.xfail(strict=True, reason="QA gap (issue 4, globalization): from the mu = 1 cycle shape with "
-                   "the period guess 8.9, scipy's solve_bvp converges to the mu = 3 cycle (T = 8.859) "
-                   "but the damped Newton stalls near T ~ 6.4-6.7 (status max_iter); plain hybr also "
-                   "fails. Remove the xfail when the globalization handles it.")
-def test_van_der_pol_mu3_from_the_mu1_cycle_like_scipy():
+@pytest.mark.parametrize("jac", [True, False])
+def test_van_der_pol_mu3_from_the_mu1_cycle_like_scipy(jac):
+    """Damping fails on the nodes placed for speed; the restart on the given 20 nodes converges."""
     from scipy.integrate import solve_bvp as scipy_solve_bvp
 
     pr = ex.van_der_pol(3.0, m=20, guess_mu=1.0, period_guess=8.9)
     ref = scipy_solve_bvp(pr.fun, pr.bc, pr.x, pr.y, pr.p, tol=1e-6, max_nodes=100000)
     assert ref.success and ref.p[0] == pytest.approx(8.8591, abs=1e-3)
-    res = solve_bvp(pr.fun, pr.bc, pr.x, pr.y, pr.p)
+    res = solve_bvp(**pr.args(jac), max_iter=150)
     assert res.success, res.message
-    assert res.p[0] == pytest.approx(ref.p[0], abs=1e-4)
+    assert res.p[0] == pytest.approx(8.85909550, abs=1e-7)
+    assert res.p[0] == pytest.approx(ref.p[0], abs=1e-5)
+
+
+@pytest.mark.xfail(strict=True, reason="QA gap (issue 4, globalization): from the mu = 1 cycle shape with "
+                   "the period guess 7.5 (the only guess of 6, 6.5, ..., 14 from which scipy's solve_bvp "
+                   "finds the mu = 5 cycle, T = 11.6122), the trust-region steps on the given nodes "
+                   "crawl (no convergence in 200 iterations). Remove the xfail when handled.")
+def test_van_der_pol_mu5_from_the_mu1_cycle_like_scipy():
+    pr = ex.van_der_pol(5.0, m=20, guess_mu=1.0, period_guess=7.5)
+    res = solve_bvp(**pr.args(True), max_iter=40)
+    assert res.success, res.message
+    assert res.p[0] == pytest.approx(11.6122307, abs=1e-6)
