@@ -134,11 +134,21 @@ def bench_problem(name, make, rtols, repeat, jac=True):
 POOR_GUESSES = {
     "van_der_pol_mu3 from the mu1 cycle, T0 8.9": (lambda: ex.van_der_pol(3.0, m=20, period_guess=8.9), 8.8590955),
     "van_der_pol_mu5 from the mu1 cycle, T0 7.5": (lambda: ex.van_der_pol(5.0, m=20, period_guess=7.5), 11.6122307),
+    "van_der_pol_mu5 from the mu1 cycle, T0 8.9": (lambda: ex.van_der_pol(5.0, m=20, period_guess=8.9), 11.6122307),
 }
 
 
-def bench_poor_guess(name, make, period, repeat, jac=True, max_iter=150):
-    """Ours (defaults, larger max_iter) and scipy (tol 1e-6) from the same poor guess."""
+def _fallback_time(res):
+    """Wall time from the first evaluation of the fallback to the end (None without fallback)."""
+    if not res.fallback:
+        return None
+    first = next((h for h in res.history if h["n_nodes"] == res.fallback["nodes"]), None)
+    return None if first is None else res.history[-1]["wall_time_s"] - first["wall_time_s"]
+
+
+def bench_poor_guess(name, make, period, repeat, jac=True, max_iter=50):
+    """Ours (defaults: Newton, then the hybr fallback when it fails) and scipy (tol 1e-6) from
+    the same poor guess."""
     pr = make()
 
     def ours():
@@ -155,13 +165,17 @@ def bench_poor_guess(name, make, period, repeat, jac=True, max_iter=150):
     row = {"problem": name, "analytic_jacobians": jac, "poor_guess": True,
            "ours": {"time_s": t_ours, "success": bool(res.success), "status": int(res.status),
                     "period": float(res.p[0]), "error": err(res), "niter": int(res.niter),
-                    "nfev": int(res.nfev), "njev": int(res.njev), "nodes": int(res.x.size)},
+                    "nfev": int(res.nfev), "njev": int(res.njev), "nodes": int(res.x.size),
+                    "max_iter": max_iter, "fallback": res.fallback,
+                    "fallback_time_s": _fallback_time(res)},
            "scipy": {"tol": 1e-6, "time_s": t_scipy, "success": bool(sres.success), "status": int(sres.status),
                      "period": float(sres.p[0]), "error": err(sres), "niter": int(sres.niter),
                      "nodes": int(sres.x.size)},
            "time_ratio_scipy_over_ours": t_scipy / t_ours}
+    fb = row["ours"]["fallback_time_s"]
     print(f"{name:44s} jac={'y' if jac else 'n'}  ours {t_ours * 1e3:8.1f} ms status {res.status} "
-          f"T {res.p[0]:.7f} it {res.niter:3d} nfev {res.nfev:3d} m {res.x.size:4d} | scipy {t_scipy * 1e3:7.1f} ms "
+          f"T {res.p[0]:.7f} it {res.niter:3d} nfev {res.nfev:3d} m {res.x.size:4d}"
+          f"{'' if fb is None else f' (fallback {fb:.2f} s)'} | scipy {t_scipy * 1e3:7.1f} ms "
           f"status {sres.status} T {sres.p[0]:.7f} m {sres.x.size:5d} | scipy/ours {t_scipy / t_ours:5.2f}")
     return row
 

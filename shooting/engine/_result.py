@@ -76,6 +76,11 @@ class BVPResult(OptimizeResult):
     history : list of dict
         One dict per residual evaluation: ``iteration``, ``residual_norm``,
         ``continuity``, ``boundary``, ``step_norm``, ``jacobian``, ``wall_time_s``.
+    fallback : dict or None
+        What the last-resort fallback of ``method="newton"`` did (None when it did
+        not run): ``methods``, ``nodes``, ``refine``, ``rtol``, ``attempts`` (one dict
+        per root method: ``method``, ``status``, ``niter``, ``nfev``, ``polish``),
+        ``success``.
     switch_points : (n_switch,) ndarray
         Multi-arc problems: the switching points.
     """

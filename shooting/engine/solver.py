@@ -214,8 +214,14 @@ class _Recorder:
 # ---------------------------------------------------------------------------
 # scipy.optimize.root
 # ---------------------------------------------------------------------------
-def _root_solve(sh, z0, method, opts, record, root_options):
-    """Solve with ``scipy.optimize.root``; every residual/Jacobian call is recorded."""
+def _root_solve(sh, z0, method, opts, record, root_options, admissible=None, max_fev=None):
+    """Solve with ``scipy.optimize.root``; every residual/Jacobian call is recorded.
+
+    ``admissible(z) -> bool`` (optional): points where it is False are not
+    evaluated, they get a huge residual (the fallback keeps switching points
+    ordered this way).  ``max_fev``: budget of hybr/lm residual evaluations
+    (default ``20 max_iter``).
+    """
     state = {"ev": None, "good": None}
 
     def get(z, jac):
@@ -236,10 +242,14 @@ def _root_solve(sh, z0, method, opts, record, root_options):
     big = 1e10 * (1.0 + float(np.linalg.norm(ev0.F)))
 
     def fun(z):
+        if admissible is not None and not admissible(z):
+            return np.full(N, big)
         ev = get(z, False)
         return ev.F if ev.ok else np.full(N, big)
 
     def jac(z):
+        if admissible is not None and not admissible(z):
+            return (state["good"] if state["good"] is not None and state["good"].J is not None else ev0).J.toarray()
         ev = get(z, True)
         if not ev.ok:
             ev = state["good"] if state["good"] is not None and state["good"].J is not None else ev0
@@ -247,7 +257,7 @@ def _root_solve(sh, z0, method, opts, record, root_options):
 
     options = dict(root_options or {})
     if method in ("hybr", "lm"):
-        options.setdefault("maxfev" if method == "hybr" else "maxiter", 20 * opts.max_iter)
+        options.setdefault("maxfev" if method == "hybr" else "maxiter", max_fev or 20 * opts.max_iter)
         options.setdefault("xtol", 1e-13)
         res = so.root(fun, z0, jac=jac, method=method, options=options)
     else:
@@ -285,12 +295,119 @@ def _switch_limiter(sh, z, dz, lam):
 
 
 # ---------------------------------------------------------------------------
+# last-resort fallback (docs/engine.md, Globalization)
+# ---------------------------------------------------------------------------
+#: statuses of the default method after which the fallback runs (4, 5: only after iterating)
+FALLBACK_STATUSES = (1, 2, 3, 4, 5, 7)
+#: fallback defaults: pieces per given segment, loosest integrator tolerance of the root phase,
+#: largest fallback system (unknowns; MINPACK's hybr and lm factor dense matrices without BLAS:
+#: 600 unknowns cost ~0.1 s a Jacobian, 1750 about 5 s)
+FALLBACK_REFINE = 6
+FALLBACK_RTOL = 1e-6
+FALLBACK_MAX_UNKNOWNS = 600
+
+
+def _fallback_methods(fallback):
+    """The root methods of the ``fallback`` option (() when disabled)."""
+    if fallback is True:
+        return ("hybr",)
+    if fallback is False or fallback is None:
+        return ()
+    methods = (fallback,) if isinstance(fallback, str) else tuple(fallback)
+    if not methods or any(m not in ("hybr", "lm") for m in methods):
+        raise InputError("fallback", f"got {fallback!r}", "True, False, 'hybr', 'lm' or a sequence of them")
+    return methods
+
+
+def _uniform_reseed(sh, z, refine):
+    """The guess ``z`` on ``sh`` with every segment cut into ``refine`` equal pieces.
+
+    New node states from a not-a-knot cubic spline through the given nodes (the
+    dense interpolation of the user's guess); the given nodes keep their states,
+    switching points stay nodes.  Returns (new Shooting, new z).
+    """
+    from scipy.interpolate import CubicSpline
+
+    Y, p = sh.unpack(z)
+    x = sh.geom.x(p)
+    M = sh.m - 1
+    segs = np.repeat(np.arange(M), refine - 1)
+    taus = np.tile(np.arange(1, refine) / refine, M)
+    xn = x[segs] + taus * np.diff(x)[segs]
+    ynew = CubicSpline(x, Y, axis=1)(xn) if x.size > 2 else Y[:, :1] + np.outer(Y[:, 1] - Y[:, 0], taus)
+    new, zn = sh.insert(z, segs, taus, np.asarray(ynew).T)
+    new.warm = None
+    return new, zn
+
+
+def _fallback_solve(sh0, z0, out, methods, opts, record, limiter, root_options):
+    """Last resort after the default method failed: a robust root method on a refined grid.
+
+    Re-seeds the user's guess (``sh0``, ``z0``) on nodes refined uniformly
+    (``FALLBACK_REFINE`` pieces per segment, fewer if ``max_nodes`` or
+    ``FALLBACK_MAX_UNKNOWNS`` forbid), solves there with each of ``methods``
+    (MINPACK hybr / lm with the analytic shooting Jacobian) at the integrator
+    tolerance ``max(rtol, FALLBACK_RTOL)`` and ``tol``, and polishes the first
+    root found by the default Newton iteration at the requested tolerances.
+    Returns (Outcome, info dict or None when skipped); the Outcome is ``out``
+    (its detail extended, its ``niter`` that of the default method) when nothing
+    converged, else ``niter`` counts all iterations.
+    """
+    n, m = sh0.n, sh0.m
+    cap = min(opts.max_nodes, (FALLBACK_MAX_UNKNOWNS - sh0.k) // max(n, 1))
+    if cap < m:  # the given nodes alone are too many for a dense root method
+        record.log("info", f"fallback skipped: {n * m + sh0.k} unknowns on the given nodes, "
+                   f"more than {FALLBACK_MAX_UNKNOWNS} for a dense root method")
+        return out, None
+    refine = max(1, min(FALLBACK_REFINE, (cap - 1) // (m - 1)))
+    shf, zf = _uniform_reseed(sh0, z0, refine) if refine > 1 else (sh0, z0)
+    rl = max(sh0.rtol, FALLBACK_RTOL)
+    loose = shf.loosened(rl, sh0.atol * rl / sh0.rtol)
+    lopts = _newton.NewtonOptions(**{**opts.__dict__, "tol": max(opts.tol, FALLBACK_RTOL),
+                                     "bc_tol": max(opts.bc_tol, FALLBACK_RTOL)})
+    admissible = None
+    if sh0.geom.n_switch:
+        def admissible(z):
+            return bool(np.all(np.diff(shf.geom.s(shf.unpack(z)[1])) > 0))
+    info = {"methods": list(methods), "nodes": int(shf.m), "refine": int(refine), "rtol": rl,
+            "attempts": []}
+    extra_iter = 0
+    for method in methods:
+        record.log("info", f"{STATUS_NAMES[out.status]} after {out.niter} iterations: fallback "
+                   f"{method} from the guess on {shf.m} uniform nodes ({refine} per given segment), rtol {rl:g}")
+        before = record.count
+        root = _root_solve(loose, zf, method, lopts, record, root_options,
+                           admissible=admissible, max_fev=10 * opts.max_iter)
+        attempt = {"method": method, "status": int(root.status), "niter": int(root.niter),
+                   "nfev": record.count - before}
+        info["attempts"].append(attempt)
+        extra_iter += root.niter
+        if root.status != 0:
+            record.log("info", f"fallback {method}: {STATUS_NAMES[root.status]} ({root.detail})")
+            continue
+        record.log("info", f"fallback {method} converged ({root.niter} iterations, "
+                   f"{attempt['nfev']} evaluations); Newton polish at rtol {sh0.rtol:g}")
+        shf.warm = loose.warm
+        pol = _newton.newton(shf, root.z, opts, record, limiter=limiter, log=record.log)
+        attempt["polish"] = {"status": int(pol.status), "niter": int(pol.niter)}
+        extra_iter += pol.niter
+        if pol.status == 0:
+            info["success"] = True
+            return _newton.Outcome(0, "", pol.z, pol.ev, pol.sh, out.niter + extra_iter), info
+        record.log("info", f"fallback polish: {STATUS_NAMES[pol.status]} ({pol.detail})")
+    info["success"] = False
+    tried = ", ".join(f"{a['method']} {STATUS_NAMES[a['status']]}" for a in info["attempts"])
+    detail = (out.detail + "; " if out.detail else "") + f"fallback on {shf.m} nodes: {tried}"
+    return _newton.Outcome(out.status, detail, out.z, out.ev, out.sh, out.niter), info
+
+
+# ---------------------------------------------------------------------------
 # public entry point
 # ---------------------------------------------------------------------------
 def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-10, max_nodes=1000,
               verbose=0, bc_tol=None, *, method="newton", rtol=1e-10, atol=1e-12, max_iter=50,
               max_steps=10000, switches=None, refine=True, max_growth=1e4, steps_per_segment=1.0,
-              reuse_jacobian=True, root_options=None,
+              reuse_jacobian=True, root_options=None, fallback=True,
               sinks=None, trajectory=False, state_names=None, x_name="x", name=None,
               problem_info=None, model=None):
     """Solve a two-point boundary-value problem by multiple shooting.
@@ -373,6 +490,16 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
         A segment whose transition matrix has ``||Phi||_inf > max_growth`` is split.
     root_options : dict, optional
         ``options`` passed to :func:`scipy.optimize.root`.
+    fallback : bool, str or sequence of str
+        Last resort of ``method="newton"``, run only after it failed (max_iter,
+        singular, no_progress, max_nodes, or an integration failure after the
+        first iteration): the guess re-seeded by a cubic spline on uniformly
+        refined nodes (6 pieces per segment), solved by ``"hybr"`` (True, the
+        default) or the given methods of ``("hybr", "lm")`` in turn with the
+        analytic shooting Jacobian at ``rtol`` = max(rtol, 1e-6), then polished
+        by Newton.  False disables it; it needs ``refine=True`` (it inserts
+        nodes) and at most 600 unknowns on the given nodes.  ``lm`` is robust but
+        slow (hundreds of Jacobians).  ``result.fallback`` records what ran.
     sinks : sink or list of sinks, optional
         Telemetry sinks (``logging_tools``): ``start``, one ``iterate`` per
         residual evaluation, ``finish`` on every path.
@@ -406,6 +533,7 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
     for nm, v, lo in (("max_iter", max_iter, 1), ("max_steps", max_steps, 1), ("max_nodes", max_nodes, 2)):
         if not (isinstance(v, (int, np.integer)) and v >= lo):
             raise InputError(nm, f"must be an integer >= {lo}, got {v!r}", f"[{lo}, inf)")
+    fallback_methods = _fallback_methods(fallback) if method == "newton" else ()
     if verbose not in (0, 1, 2):
         raise InputError("verbose", f"got {verbose!r}", "0, 1, 2")
     if state_names is not None and len(state_names) != n:
@@ -441,7 +569,7 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
     options = {"method": method, "tol": tol, "bc_tol": bc_tol, "rtol": rtol, "atol": atol,
                "max_iter": int(max_iter), "max_nodes": int(max_nodes), "max_steps": int(max_steps),
                "refine": bool(refine), "max_growth": max_growth, "steps_per_segment": steps_per_segment,
-               "reuse_jacobian": bool(reuse_jacobian),
+               "reuse_jacobian": bool(reuse_jacobian), "fallback": list(fallback_methods),
                "fun_jac": fun_jac is not None, "bc_jac": bc_jac is not None}
     problem = {"name": name or getattr(fun, "__name__", "bvp"), "n": n, "k": k, "m": int(geom.m),
                "n_switch": ns, "a": float(x[0]), "b": float(x[-1])}
@@ -450,15 +578,20 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
                 "state_names": list(state_names) if state_names is not None else [f"y{i}" for i in range(n)],
                 "x_name": x_name})
     record = _Recorder(sink, verbose, trajectory)
-    out = None
+    out = fallback_info = None
     try:
         z0 = sh.pack(y, p)
         limiter = _switch_limiter if ns else None
         if method == "newton":
             out = _newton.newton(sh, z0, opts, record, limiter=limiter, log=record.log)
+            if fallback_methods and refine and out.status in FALLBACK_STATUSES and \
+                    (out.status not in (4, 5) or out.niter):
+                out, fallback_info = _fallback_solve(sh, z0, out, fallback_methods, opts, record, limiter,
+                                                     root_options)
         else:
             out = _root_solve(sh, z0, method, opts, record, root_options)
         result = _finish_result(out, record, sh.model, bcs)
+        result.fallback = fallback_info
     except (KeyboardInterrupt, SystemExit) as exc:  # SIGINT, SIGTERM (logging_tools.Terminated)
         sink.finish({"status": -1, "success": False, "message": f"interrupted ({type(exc).__name__})",
                      "niter": record.niter})
@@ -472,6 +605,8 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
              "nodes": {"x": result.x, "y": result.y}}
     if result.p is not None:
         final["p"] = result.p
+    if fallback_info is not None:
+        final["fallback"] = fallback_info
     if result.sol is not None:
         final["trajectory"] = _dense_samples(result)
     sink.finish(final)

@@ -177,12 +177,46 @@ def test_van_der_pol_mu3_from_the_mu1_cycle_like_scipy(jac):
     assert res.p[0] == pytest.approx(ref.p[0], abs=1e-5)
 
 
-@pytest.mark.xfail(strict=True, reason="QA gap (issue 4, globalization): from the mu = 1 cycle shape with "
-                   "the period guess 7.5 (the only guess of 6, 6.5, ..., 14 from which scipy's solve_bvp "
-                   "finds the mu = 5 cycle, T = 11.6122), the trust-region steps on the given nodes "
-                   "crawl (no convergence in 200 iterations). Remove the xfail when handled.")
-def test_van_der_pol_mu5_from_the_mu1_cycle_like_scipy():
+@pytest.mark.parametrize("jac", [True, False])
+def test_van_der_pol_mu5_from_the_mu1_cycle_like_scipy(jac):
+    """Newton fails (max_iter); the hybr fallback on 6x uniform nodes from the guess converges."""
+    from scipy.integrate import solve_bvp as scipy_solve_bvp
+
     pr = ex.van_der_pol(5.0, m=20, guess_mu=1.0, period_guess=7.5)
-    res = solve_bvp(**pr.args(True), max_iter=40)
+    ref = scipy_solve_bvp(pr.fun, pr.bc, pr.x, pr.y, pr.p, tol=1e-6, max_nodes=100000)
+    assert ref.success and ref.p[0] == pytest.approx(11.6122, abs=1e-3)
+    res = solve_bvp(**pr.args(jac), max_iter=40)
     assert res.success, res.message
-    assert res.p[0] == pytest.approx(11.6122307, abs=1e-6)
+    assert res.p[0] == pytest.approx(11.6122307, abs=1e-7)
+    assert res.p[0] == pytest.approx(ref.p[0], abs=1e-5)
+    # the default method failed first, the fallback did the work (recorded in the result)
+    assert res.fallback["success"] and res.fallback["nodes"] == 115
+    assert [a["method"] for a in res.fallback["attempts"]] == ["hybr"]
+    assert res.niter > 40 and res.nfev == len(res.history)
+    # converged: the dense solution is periodic and satisfies the ODE at the nodes
+    assert np.allclose(res.sol(1.0), res.sol(0.0), atol=1e-8)
+
+
+def test_fallback_disabled_keeps_the_failure():
+    pr = ex.van_der_pol(5.0, m=20, guess_mu=1.0, period_guess=7.5)
+    res = solve_bvp(**pr.args(True), max_iter=10, fallback=False)
+    assert not res.success and res.status == 1 and res.fallback is None
+    assert res.niter == 10
+
+
+def test_fallback_that_fails_reports_the_first_failure():
+    # from T0 = 10 neither Newton nor hybr finds the mu = 5 cycle (scipy's solve_bvp neither)
+    pr = ex.van_der_pol(5.0, m=20, guess_mu=1.0, period_guess=10.0)
+    res = solve_bvp(**pr.args(True), max_iter=10)
+    assert not res.success and res.status == 1
+    assert res.fallback["success"] is False and res.fallback["attempts"][0]["status"] != 0
+    assert "fallback on 115 nodes: hybr" in res.message
+    assert res.x.size < 115 and res.niter == 10  # the result is the default method's last iterate
+    assert res.nfev == len(res.history) > sum(h["n_nodes"] == 115 for h in res.history) > 0
+
+
+def test_fallback_option_errors():
+    pr = ex.van_der_pol(1.0, m=5)
+    for bad in ("krylov", (), ("hybr", 3)):
+        with pytest.raises(InputError, match="fallback"):
+            solve_bvp(**pr.args(True), fallback=bad)
