@@ -73,6 +73,14 @@ CASES = {
                             "from Eq. 42, r_f fixed"),
 }
 
+#: tolerance of the re-solves under the tabulated 1976 standard: its kinks make the shooting
+#: Jacobian only piecewise exact, Newton converges linearly there (J is still accurate to ~1e-8)
+US1976_TOL = 1e-8
+#: integrator options of those re-solves: every kink crossing costs rejected steps, and the
+#: engine's segments step in lockstep, so the local error tolerance is relaxed to 1e-8 and no
+#: nodes are inserted (J to ~1e-8 relative)
+US1976_OPTIONS = dict(rtol=1e-8, atol=1e-10, refine=False)
+
 #: default phase condition of each periodic case (see :data:`PHASES`)
 DEFAULT_PHASE = {"periodic-P1": "gamma0", "periodic-P2": "switch", "periodic-P3": "free", "periodic-P4": "free"}
 
@@ -413,11 +421,11 @@ def _damped_ends(params, seed: SeedTrajectory, cfg):
     return x0, float(h_f), gamma_f
 
 
-def _engine_solve(ocp, bc, x, y, p, tol, max_iter, sinks, name, verbose):
+def _engine_solve(ocp, bc, x, y, p, tol, max_iter, sinks, name, verbose, **options):
     return solve_bvp(ocp.fun, bc, x, y, p, switches=list(range(ocp.n_switch)), bc_jac=fd_bc_jac(bc), tol=tol,
                      bc_tol=tol, max_iter=max_iter, sinks=sinks, verbose=verbose, state_names=ocp.state_names,
                      x_name="tau (r / r_f)", name=name, model=ocp.cfg.as_dict(),
-                     problem_info={"case": name, "throttle_arcs": list(ocp.throttle)})
+                     problem_info={"case": name, "throttle_arcs": list(ocp.throttle)}, **options)
 
 
 def _strip_switch_nodes(x, y, p, ns):
@@ -710,8 +718,8 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
         out["optimal"] = bool(chk["passed"] and chk["closure_defect"] < 1e-9)
     o76 = dataclasses.replace(o, cfg=o.cfg.replace(atmosphere="us1976"))
     xx, yy = _strip_switch_nodes(r.x, r.y, r.p, o.n_switch)
-    r76 = _engine_solve(o76, periodic_bc(o76, res["phase"]), xx, yy, r.p, tol, max_iter, None,
-                        res["case"] + " (us1976, parameterized level)", 0)
+    r76 = _engine_solve(o76, periodic_bc(o76, res["phase"]), xx, yy, r.p, max(tol, US1976_TOL), 15, None,
+                        res["case"] + " (us1976, parameterized level)", 0, **US1976_OPTIONS)
     out["success"] = bool(r76.success)
     if r76.success:
         J76 = float(r76.y[o.iJ, -1] * o.scales.J_kg_m)
@@ -888,7 +896,8 @@ def _us1976(out, ocp, bc_smooth, res, p, case, tol, max_iter, sinks, name, verbo
         bc = damped_bc(ocp76, x0, h_f, gamma_f)
     x, y = _strip_switch_nodes(res.x, res.y, p, ocp.n_switch)
     t0 = time.perf_counter()
-    r76 = _engine_solve(ocp76, bc, x, y, p, tol, min(max_iter, 20), sinks, name + " (us1976)", verbose)
+    r76 = _engine_solve(ocp76, bc, x, y, p, max(tol, US1976_TOL), min(max_iter, 15), sinks, name + " (us1976)",
+                        verbose, **US1976_OPTIONS)
     out["us1976_solve_time_s"] = time.perf_counter() - t0
     seed76 = fly_profile(out["seed_params"], ocp76.cfg, case.mass_varying, ocp.mass0_kg)
     out["seed_J_us1976_kg_m"] = seed76.J_kg_m

@@ -52,9 +52,8 @@ def test_p1_dense_output_closes_the_period(p1):
     # the engine's dense output integrated forward independently (looser tolerance) closes too
     tr = integrate_solution(p1.ocp, res.sol(0.0), p1.p, per_arc=20, rtol=1e-11)
     assert np.max(np.abs(tr["y_end"][:3] - y0[:3]) / np.abs(y0[:2]).max()) < 1e-8
-    mid = np.linspace(0.05, 0.95, 7)
-    np.testing.assert_allclose(res.sol(mid)[:3], np.array([np.interp(mid, tr["tau"], row) for row in tr["Y"][:3]]),
-                               rtol=2e-3)
+    inner = (tr["tau"] > 1e-3) & (tr["tau"] < 1 - 1e-3)
+    np.testing.assert_allclose(res.sol(tr["tau"][inner])[:6], tr["Y"][:6, inner], rtol=1e-7, atol=1e-8)
 
 
 def test_p1_perturbed_seed_converges_to_the_same_solution(p1):
