@@ -84,12 +84,17 @@ def format_result(res) -> str:
                  ["max heating W/cm^2, max load factor",
                   f"{res['histories_max']['heating_W_cm2']:.0f}, {res['histories_max']['load_factor']:.2f}"]]
     pz = res.get("parameterized")
-    if pz and "J_exact_us1976_kg_m" in pz:
-        rows += [["parameterized optimum (issue 3, US 1976): J, mean Mach",
-                  f"{pz['J_kg_m']:.7f}, {pz['mean_mach']:.4f}"],
-                 ["exact at that energy level (US 1976), kg/m",
-                  f"{pz['J_exact_us1976_kg_m']:.7f} ({pz['savings_vs_parameterized_pct']:.2f} % less; "
-                  f"{'not worse' if pz['not_worse'] else 'WORSE'})"]]
+    if pz:
+        rows.append(["parameterized optimum (issue 3, US 1976): J, mean Mach",
+                     f"{pz['J_kg_m']:.7f}, {pz['mean_mach']:.4f}"])
+        if "J_exact_smooth_kg_m" in pz:
+            rows.append(["exact at that energy level (smooth), kg/m", f"{pz['J_exact_smooth_kg_m']:.7f}"])
+        if "J_exact_us1976_kg_m" in pz:
+            rows.append(["exact at that energy level (US 1976), kg/m",
+                         f"{pz['J_exact_us1976_kg_m']:.7f} ({pz['savings_vs_parameterized_pct']:.2f} % less; "
+                         f"{'not worse' if pz['not_worse'] else 'WORSE'})"])
+        elif not pz.get("success", True):
+            rows.append(["comparison", "not completed: " + pz.get("message", "")[:80]])
     rows += [["iterations, evaluations, solve time s",
               f"{res['iterations']}, {res['nfev']}, {res['solve_time_s']:.1f}"],
              ["route", res.get("route", "seed")]]
@@ -179,7 +184,7 @@ def format_report(results: dict) -> str:
     """Markdown section: the paper, the parameterized seeds and the exact solutions side by side."""
     rows = ["| case | paper J_p (ref.) | paper savings % (ref.) | seed J (repaired) | exact J smooth | exact J US1976 "
             "| steady J (same mean Mach) | savings vs steady % | vs seed % | energy-corr. J | defect | status "
-            "| param. optimum J (its mean Mach) | exact J there (US1976) |",
+            "| param. optimum J, US1976 (its mean Mach) | exact J there: smooth / US1976 |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in results.items():
         pp = r["paper"]
@@ -191,7 +196,8 @@ def format_report(results: dict) -> str:
             "optimal" if r.get("optimal") else f"status {r['status']}",
             (f"{r['parameterized']['J_kg_m']:.7f} ({r['parameterized']['mean_mach']:.3f})"
              if r.get("parameterized") else "-"),
-            _fmt((r.get("parameterized") or {}).get("J_exact_us1976_kg_m"))]) + " |")
+            f"{_fmt((r.get('parameterized') or {}).get('J_exact_smooth_kg_m'))} / "
+            f"{_fmt((r.get('parameterized') or {}).get('J_exact_us1976_kg_m'))}"]) + " |")
     cm = CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT["unconstrained"]
     text = "\n".join(rows)
     text += (f"\n\nReference (not a target): Chuang and Morimoto's unconstrained optimal periodic solution "
