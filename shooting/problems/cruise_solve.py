@@ -718,7 +718,7 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
         out["optimal"] = bool(chk["passed"] and chk["closure_defect"] < 1e-9)
     o76 = dataclasses.replace(o, cfg=o.cfg.replace(atmosphere="us1976"))
     xx, yy = _strip_switch_nodes(r.x, r.y, r.p, o.n_switch)
-    r76 = _engine_solve(o76, periodic_bc(o76, res["phase"]), xx, yy, r.p, max(tol, US1976_TOL), 15, None,
+    r76 = _engine_solve(o76, periodic_bc(o76, res["phase"]), xx, yy, r.p, max(tol, US1976_TOL), 10, None,
                         res["case"] + " (us1976, parameterized level)", 0, **US1976_OPTIONS)
     out["success"] = bool(r76.success)
     if r76.success:
