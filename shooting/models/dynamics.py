@@ -22,7 +22,7 @@ from .vehicle import thrust_coefficient_max_dalpha
 
 __all__ = [
     "air", "FlightPoint", "flight_point", "eom_range_V", "eom_range_M",
-    "gamma_from_profile", "alpha_for_lift", "inverse_dynamics", "rates_on_profile",
+    "gamma_from_profile", "alpha_for_lift", "inverse_dynamics", "rates_on_profile", "rates_V",
     "ALPHA_MIN_DEG", "ALPHA_MAX_DEG",
 ]
 
@@ -80,7 +80,8 @@ def flight_point(h_m, V_m_s, gamma_rad, mass_kg, alpha_deg, throttle, cfg: Model
                        L, D, T, gravity(h_m, cfg))
 
 
-def _rates_V(fp: FlightPoint, cfg: ModelConfig):
+def rates_V(fp: FlightPoint, cfg: ModelConfig = DEFAULT):
+    """Range derivatives (dh, dV, dgamma, dm)/dr, Eqs. (24)-(27), from a :class:`FlightPoint`."""
     h, V, gam, m = fp.h_m, fp.V_m_s, fp.gamma_rad, fp.mass_kg
     al = np.deg2rad(fp.alpha_deg)
     k = 1.0 + h / cfg.R0_m  # (1 + h/R0)
@@ -103,7 +104,7 @@ def eom_range_V(h_m, V_m_s, gamma_rad, mass_kg, alpha_deg, throttle, cfg: ModelC
     -------
     dh_dr, dV_dr, dgamma_dr, dm_dr : ndarray (units m/m, 1/s, rad/m, kg/m)
     """
-    return _rates_V(flight_point(h_m, V_m_s, gamma_rad, mass_kg, alpha_deg, throttle, cfg, check), cfg)
+    return rates_V(flight_point(h_m, V_m_s, gamma_rad, mass_kg, alpha_deg, throttle, cfg, check), cfg)
 
 
 def eom_range_M(h_m, mach, gamma_rad, mass_kg, alpha_deg, throttle, cfg: ModelConfig = DEFAULT,
@@ -115,7 +116,7 @@ def eom_range_M(h_m, mach, gamma_rad, mass_kg, alpha_deg, throttle, cfg: ModelCo
     """
     rho, a, da_dh = air(h_m, cfg, check)
     fp = flight_point(h_m, mach * a, gamma_rad, mass_kg, alpha_deg, throttle, cfg, check=False)
-    dh, dV, dgam, dm = _rates_V(fp, cfg)
+    dh, dV, dgam, dm = rates_V(fp, cfg)
     dM = dV / a
     if cfg.mach_equation == "consistent":
         dM = dM - mach / a * da_dh * dh
@@ -212,5 +213,5 @@ def inverse_dynamics(h_m, dh_dr, d2h_dr2, V_m_s, mass_kg, throttle, cfg: ModelCo
 
 def rates_on_profile(fp: FlightPoint, cfg: ModelConfig = DEFAULT):
     """dV/dr and dm/dr (Eqs. 25 times a, and 27) at flight points from :func:`inverse_dynamics`."""
-    _, dV, _, dm = _rates_V(fp, cfg)
+    _, dV, _, dm = rates_V(fp, cfg)
     return dV, dm

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..models.config import DEFAULT, ModelConfig
-from ..models.dynamics import ALPHA_MAX_DEG, ALPHA_MIN_DEG, _rates_V, flight_point
+from ..models.dynamics import ALPHA_MAX_DEG, ALPHA_MIN_DEG, rates_V, flight_point
 from ..models.vehicle import cl_alpha_per_deg, induced_drag_factor, lift_coefficient
 from ..models.vehicle import thrust_coefficient_max, thrust_coefficient_max_dalpha
 
@@ -183,7 +183,7 @@ class CruiseOCP:
         """
         h, V, g, m = self.physical(xt)
         fp = flight_point(h, V, g, m, alpha_deg, s, self.cfg, check=False)
-        dh, dV, dg, dm = _rates_V(fp, self.cfg)
+        dh, dV, dg, dm = rates_V(fp, self.cfg)
         D = self.scales
         rows = [dh / D.h_m, dV / D.V_m_s, dg / D.gamma_rad]
         if self.mass_varying:
