@@ -5,7 +5,10 @@ Every shooting segment ``[x_i, x_i + h_i]`` is mapped to ``tau`` in ``[0, 1]``
 one array ``Z`` of shape ``(M, N)`` advanced by one vectorized call of the
 right-hand side per Runge-Kutta stage.  Each segment has its own step size
 ``dtau_i``; all segments take their steps together ("lockstep"), accept or
-reject them individually and stop when they reach ``tau = 1``.
+reject them individually and stop when they reach ``tau = 1``.  A segment that has
+finished leaves the vectorized calls, so the cost is the total number of steps tried,
+not the number of rounds times the number of segments (kinks of the right-hand side,
+e.g. the 1976 standard atmosphere's layer boundaries, cost only the segments crossing them).
 
 The method is the explicit Runge-Kutta pair of Dormand and Prince of order 8
 with the 5(3) error estimator and the order-7 dense output of Hairer, Norsett
@@ -177,12 +180,17 @@ def dense_from_kept(rhs_at, kept, n_err):
 
 
 def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps=10000, keep=True):
-    """Integrate ``dZ/dtau = rhs(tau, Z)`` from ``tau = 0`` to 1 for all segments together.
+    """Integrate ``dZ/dtau = rhs(tau, Z, idx)`` from ``tau = 0`` to 1 for all segments together.
+
+    Only the segments still running are evaluated: a segment that has reached ``tau = 1``
+    drops out of the vectorized calls, so a few segments that need many (or many rejected)
+    steps, e.g. across a kink of the right-hand side, do not make every segment pay for them.
 
     Parameters
     ----------
     rhs : callable
-        ``rhs(tau, Z) -> (M, N)`` with ``tau`` of shape (M,) and ``Z`` of shape (M, N).
+        ``rhs(tau, Z, idx) -> (len(idx), N)``: the right-hand side of the segments ``idx``
+        (int array, increasing) at ``tau`` (len(idx),) and ``Z`` (len(idx), N).
     z0 : (M, N) ndarray
         Initial augmented states (state first, then sensitivity columns).
     n_err : int
@@ -202,15 +210,14 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
     """
     M, N = z0.shape
     z = np.array(z0, dtype=float)
-    K = np.empty((_NS + 1, M, N))
-    K2 = K.reshape(_NS + 1, M * N)  # flat view: stage combinations are one gemv each
-    K[0] = rhs(np.zeros(M), z)
+    every = np.arange(M)
+    k_first = rhs(np.zeros(M), z, every)  # FSAL stage of every segment, (M, N)
     n_stages = 1
-    if not np.all(np.isfinite(K[0])):
-        bad = int(np.flatnonzero(~np.all(np.isfinite(K[0]), axis=1))[0])
+    if not np.all(np.isfinite(k_first)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(k_first), axis=1))[0])
         return LockstepResult(z, NONFINITE, bad, n_stages=n_stages)
     if first_step is None:
-        dtau = initial_steps(rhs, z, K[0], n_err, rtol, atol)
+        dtau = initial_steps(lambda t, y: rhs(t, y, every), z, k_first, n_err, rtol, atol)
         n_stages += 1
     else:
         dtau = np.minimum(np.asarray(first_step, float).copy(), 1.0)
@@ -221,44 +228,52 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
     kept = []
     res = LockstepResult(z)
     for _ in range(max_steps):
-        remaining = 1.0 - tau
-        last = dtau >= remaining
-        h = np.where(done, 0.0, np.where(last, remaining, dtau))
+        act = np.flatnonzero(~done)
+        na = act.size
+        ta, za, da = tau[act], z[act], dtau[act]
+        remaining = 1.0 - ta
+        last = da >= remaining
+        h = np.where(last, remaining, da)
         hc = h[:, None]
+        K = np.empty((_NS + 1, na, N))
+        K2 = K.reshape(_NS + 1, na * N)  # flat view: stage combinations are one gemv each
+        K[0] = k_first[act]
         for s in range(1, _NS):
-            K[s] = rhs(tau + _C[s] * h, z + np.dot(_A[s, :s], K2[:s]).reshape(M, N) * hc)
-        z_new = z + np.dot(_B, K2[:_NS]).reshape(M, N) * hc
-        K[_NS] = rhs(tau + h, z_new)
+            K[s] = rhs(ta + _C[s] * h, za + np.dot(_A[s, :s], K2[:s]).reshape(na, N) * hc, act)
+        z_new = za + np.dot(_B, K2[:_NS]).reshape(na, N) * hc
+        K[_NS] = rhs(ta + h, z_new, act)
         n_stages += _NS
         finite = np.all(np.isfinite(z_new), axis=1) & np.all(np.isfinite(K[_NS]), axis=1)
-        err = _error_norm(K, h, z[:, :n_err], z_new[:, :n_err], n_err, rtol, atol)
+        err = _error_norm(K, h, za[:, :n_err], z_new[:, :n_err], n_err, rtol, atol)
         err = np.where(finite, err, np.inf)
-        accept = (err <= 1.0) & ~done
+        accept = err <= 1.0
         with np.errstate(divide="ignore"):
             factor = np.where(err == 0, _MAX_FACTOR,
                               np.clip(_SAFETY * err ** _ORDER_EXP, _MIN_FACTOR, _MAX_FACTOR))
         factor = np.where(accept, factor, np.minimum(factor, 1.0))
         factor = np.where(finite, factor, 0.25)
         if keep and np.any(accept):
-            idx = np.flatnonzero(accept)
-            kept.append((idx, tau[idx], h[idx], z[idx, :n_err], z_new[idx, :n_err], K[:, idx, :n_err],
-                         factor[idx]))
+            sel = np.flatnonzero(accept)
+            kept.append((act[sel], ta[sel], h[sel], za[sel, :n_err], z_new[sel, :n_err], K[:, sel, :n_err],
+                         factor[sel]))
         # warm start: the first accepted step, or larger if the controller proposes so
         # (an accepted step is tried again as is: a lockstep rejection costs a round)
-        first = np.where(accept & np.isnan(first), np.maximum(h, np.minimum(h * factor, 1.0)), first)
-        n_acc += accept
-        tau = np.where(accept, np.where(last, 1.0, tau + h), tau)
-        z = np.where(accept[:, None], z_new, z)
-        K[0] = np.where(accept[:, None], K[_NS], K[0])
-        done |= accept & last
+        fa = first[act]
+        first[act] = np.where(accept & np.isnan(fa), np.maximum(h, np.minimum(h * factor, 1.0)), fa)
+        n_acc[act] += accept
+        tau[act] = np.where(accept, np.where(last, 1.0, ta + h), ta)
+        z[act] = np.where(accept[:, None], z_new, za)
+        k_first[act] = np.where(accept[:, None], K[_NS], K[0])
+        fin = accept & last
+        done[act] = fin
         if np.all(done):
             break
-        dtau = np.where(done, dtau, np.maximum(h, 0.0) * factor)
-        small = ~done & (dtau < 1e-13)
+        dtau[act] = np.where(fin, da, h * factor)
+        small = ~fin & (h * factor < 1e-13)
         if np.any(small):
-            seg = int(np.flatnonzero(small)[0])
-            code = NONFINITE if not finite[seg] else UNDERFLOW
-            res.failure, res.failed_segment = code, seg
+            i = int(np.flatnonzero(small)[0])
+            code = NONFINITE if not finite[i] else UNDERFLOW
+            res.failure, res.failed_segment = code, int(act[i])
             break
     else:
         res.failure, res.failed_segment = MAX_STEPS, int(np.flatnonzero(~done)[0])

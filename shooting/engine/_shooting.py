@@ -202,21 +202,29 @@ class Shooting:
         n = self.n
         model = self.model
         hc = h[:, None]
+        arc = np.asarray(arc)
+        scalar_arc = arc.ndim == 0
+
+        def sub(idx):  # the segments being evaluated
+            return a[idx], h[idx], hc[idx], arc if scalar_arc else arc[idx]
+
         if not sens:
-            def rhs(tau, Z):
-                return model.f(a + tau * h, Z[:, :n].T, p, arc).T * hc
+            def rhs(tau, Z, idx):
+                ai, hi, hci, arci = sub(idx)
+                return model.f(ai + tau * hi, Z[:, :n].T, p, arci).T * hci
             return rhs
         c = n + self.k
-        M = a.shape[0]
 
-        def rhs(tau, Z):
-            f, J, Jp = model.f_jac(a + tau * h, Z[:, :n].T, p, arc)
-            S = Z[:, n:].reshape(M, n, c)
+        def rhs(tau, Z, idx):
+            ai, hi, hci, arci = sub(idx)
+            Mi = idx.size
+            f, J, Jp = model.f_jac(ai + tau * hi, Z[:, :n].T, p, arci)
+            S = Z[:, n:].reshape(Mi, n, c)
             dS = J @ S
             dS[:, :, n:] += Jp
             out = np.empty_like(Z)
-            out[:, :n] = f.T * hc
-            out[:, n:] = dS.reshape(M, n * c) * hc
+            out[:, :n] = f.T * hci
+            out[:, n:] = dS.reshape(Mi, n * c) * hci
             return out
         return rhs
 
