@@ -17,7 +17,7 @@ import numpy as np
 
 from logging_tools import add_log_arguments, open_sinks
 
-from ..problems.cruise_solve import CASES, solve_case
+from ..problems.cruise_solve import CASES, ROUTES, solve_case
 from ..problems.paper import CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT
 from ._common import add_model_arguments, dumps, format_table, model_from_args
 
@@ -31,6 +31,11 @@ def register(sub):
     p = sub.add_parser("solve", help="solve an exact periodic or damped cruise TPBVP by multiple shooting",
                        description=__doc__.splitlines()[0])
     p.add_argument("--case", required=True, choices=list(CASES), help="which exact problem")
+    p.add_argument("--route", choices=["default", "seed", "relaxed"] + list(CASES), default="default",
+                   help="how the case is reached: 'seed' (bang-bang from its own parameterized seed), "
+                        "'relaxed' (arc structure discovered from the seed by the relaxed-throttle continuation, "
+                        "then polished), a case name (continuation from that case's solution); default: "
+                        + ", ".join(f"{k} {v}" for k, v in ROUTES.items()))
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--no-us1976", action="store_true",
                    help="skip the re-solve under the tabulated 1976 standard atmosphere")
@@ -98,6 +103,9 @@ def format_result(res) -> str:
     rows += [["iterations, evaluations, solve time s",
               f"{res['iterations']}, {res['nfev']}, {res['solve_time_s']:.1f}"],
              ["route", res.get("route", "seed")]]
+    disc = res.get("arc_discovery")
+    if disc:
+        rows.append(["arc discovery (relaxed throttle)", disc["message"]])
     return format_table(rows, [res["case"], "value"]) + "\n" + res["message"]
 
 
@@ -149,7 +157,7 @@ def run(args) -> int:
     with open_sinks(mcap=args.mcap, rrd=args.rrd, name=f"solve-{args.case}") as sink:
         progress = None if args.json else (lambda s: print(s, file=sys.stderr, flush=True))
         res = solve_case(args.case, cfg, sinks=sink, both_atmospheres=not args.no_us1976, log=progress,
-                         compare=args.compare)
+                         compare=args.compare, route=None if args.route == "default" else args.route)
     if args.out:
         write_outputs(res, args.out)
     if args.json:

@@ -283,3 +283,18 @@ def costate_seed(ocp: CruiseOCP, seed: SeedTrajectory, p, terminal: str = "perio
                 alpha_misfit_max_deg=float(np.max(np.abs(misfit_deg))),
                 bc_residual=float(np.linalg.norm(np.array(bc_rows + sw_rows) @ theta)))
     return theta[:nx], (theta[nx + 1] if ocp.i_nu is not None else 0.0), lam, info
+
+
+def augmented_seed_states(ocp, seed: SeedTrajectory, lam):
+    """Augmented states Y (n, K) along a seed: scaled x~, the costates ``lam`` (nx, K) and the
+    accumulated cost z_J and Mach number z_M (trapezoidal)."""
+    from scipy.integrate import cumulative_trapezoid
+
+    nx = ocp.nx
+    tau = seed.r / seed.r_f
+    Y = np.zeros((ocp.n, tau.size))
+    Y[:nx] = ocp.scale_state(seed.h, seed.V, seed.gamma, seed.m)
+    Y[nx:2 * nx] = lam
+    Y[ocp.iJ] = cumulative_trapezoid(seed.fuel_kg_m / ocp.scales.J_kg_m, tau, initial=0.0)
+    Y[ocp.iM] = cumulative_trapezoid(seed.mach, tau, initial=0.0)
+    return Y

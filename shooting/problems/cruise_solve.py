@@ -26,7 +26,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid, solve_ivp
+from scipy.integrate import solve_ivp
 from scipy.optimize import OptimizeResult, brentq
 
 from ..engine import solve_bvp
@@ -35,8 +35,9 @@ from ..models.config import DEFAULT, ModelConfig
 from ..models.steady import optimal_altitude, steady_cruise_mass_varying
 from ..models.vehicle import heating_rate_W_cm2, load_factor
 from .cases import case_config
-from .cruise_seed import (SeedTrajectory, costate_seed, fly_profile, harmonic_profile, rotate_to_burn,
+from .cruise_seed import (SeedTrajectory, augmented_seed_states, costate_seed, fly_profile, harmonic_profile, rotate_to_burn,
                           specific_energy)
+from .cruise_relaxed import discover_arcs
 from .cruise_tpbvp import CruiseOCP, R_REF_M
 from .paper import TABLE5
 
@@ -112,7 +113,7 @@ class CruiseResult(OptimizeResult):
                 "savings_pct", "savings_vs_seed_pct", "J_ss_kg_m", "steady", "periodicity_defect",
                 "engine_residual", "iterations", "nfev", "solve_time_s", "us1976_solve_time_s",
                 "r_f_m", "r_u_m", "r_d_m", "switches_m", "mean_mach", "nu", "energy", "checks", "route",
-                "continuation", "phase", "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
+                "continuation", "phase", "arc_discovery", "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
                 "glide_alpha_law_deg", "parameterized",
                 "seed", "paper", "atmosphere", "us1976", "histories_max", "model"]
         out = {k: self[k] for k in keys if k in self}
@@ -282,13 +283,8 @@ def guess_from_seed(ocp: CruiseOCP, seed: SeedTrajectory, p, nodes_per_arc: int 
     p = np.array(p, float)
     if ocp.i_nu is not None:
         p[ocp.i_nu] = nu
-    nx = ocp.nx
     tau = seed.r / seed.r_f
-    Y = np.zeros((ocp.n, tau.size))
-    Y[:nx] = ocp.scale_state(seed.h, seed.V, seed.gamma, seed.m)
-    Y[nx:2 * nx] = lam
-    Y[ocp.iJ] = cumulative_trapezoid(seed.fuel_kg_m / ocp.scales.J_kg_m, tau, initial=0.0)
-    Y[ocp.iM] = cumulative_trapezoid(seed.mach, tau, initial=0.0)
+    Y = augmented_seed_states(ocp, seed, lam)
     picks = []
     for j in range(ocp.n_switch + 1):
         idx = np.flatnonzero(seed.arc == j)
@@ -560,9 +556,12 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
     base : ModelConfig
         Model options (the case sets the speed of sound; the TPBVP uses ``atmosphere="smooth"``).
     route : str, optional
-        ``"seed"`` (solve from the case's own parameterized seed) or another case's name
-        (continuation from its solution: model change, then the mean Mach stepped to this
-        case's seed level).  Default :data:`ROUTES`.
+        ``"seed"`` (the bang-bang problem from the case's own parameterized seed, in the seed's
+        arc structure), ``"relaxed"`` (the arc structure discovered from the seed by the
+        relaxed-throttle continuation of :mod:`shooting.problems.cruise_relaxed`, then polished
+        as the bang-bang problem; periodic cases, phase "gamma0"; result key ``arc_discovery``)
+        or another case's name (continuation from its solution: model change, then the mean
+        Mach stepped to this case's seed level).  Default :data:`ROUTES`.
     params : dict, optional
         Seed parameter set (Table 5 keys); default the published set of the parameterization.
     phase : {"gamma0", "switch", "free"}, optional
@@ -597,9 +596,30 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
     t0 = time.perf_counter()
     if route == "glide":
         if case.kind != "damped":
-            raise InputError("route", "glide for a periodic case", "seed or a case name")
+            raise InputError("route", "glide for a periodic case", "seed, relaxed or a case name")
         return _glide_result(name, case, cfg, sp, seed, defect0, t_seed, sinks)
-    if route == "seed":
+    disc = None
+    if route == "relaxed":
+        if case.kind != "periodic":
+            raise InputError("route", "relaxed for the damped case (its minimum is a zero-fuel glide)", "glide")
+        # the crest at r = 0 (also for varying mass, where m(0) = m0 breaks the shift symmetry only
+        # weakly and a free phase leaves Newton ill-conditioned)
+        phase = phase or "gamma0"
+        ocp0 = _ocp_for(case, cfg, seed, m0)
+        ocp_fixed = dataclasses.replace(ocp0, free_range=False)
+        disc = discover_arcs(ocp_fixed, seed, _initial_p(ocp_fixed, seed), lambda o: periodic_bc(o, phase),
+                             log=log, name=name)
+        if not disc["success"]:
+            return _failed_discovery(name, case, cfg, sp, seed, defect0, t_seed, disc, time.perf_counter() - t0)
+        ocp = dataclasses.replace(ocp0, throttle=disc["throttle"])
+        x, y, p = disc["x"], disc["y"], disc["p"]
+        if ocp.free_range:
+            p = np.concatenate([p, [seed.r_f / R_REF_M]])
+        if perturb is not None:
+            x, y, p = perturb(x, y, p)
+        bc = periodic_bc(ocp, phase)
+        res = _engine_solve(ocp, bc, x, y, p, tol, max_iter, sinks, name, verbose)
+    elif route == "seed":
         if case.kind == "periodic":
             phase = phase or DEFAULT_PHASE[name]
             if phase == "switch":
@@ -664,6 +684,8 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
     out["seed_periodicity_defect"] = float(defect0)
     out["paper"] = {k: TABLE5[case.seed_case][k] for k in ("J_p_kg_m", "J_ss_kg_m", "savings_pct")}
     out["seed"] = dict(params=sp, mean_mach=seed.mean_mach, costate_fit=fit, repaired=case.kind == "periodic")
+    if disc is not None:
+        out["arc_discovery"] = _discovery_summary(disc)
     if not res.success:
         out.update(status=2, success=False, optimal=False, message=MESSAGES[2].format(detail=res.message))
         return out
@@ -675,6 +697,27 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
         _us1976(out, ocp, bc, res, p, case, tol, max_iter, sinks, name, verbose)
     if compare and out.success and case.kind == "periodic":
         out["parameterized"] = compare_with_parameterized(out, base, tol=tol, log=log)
+    return out
+
+
+def _discovery_summary(disc: dict) -> dict:
+    """The JSON-able part of :func:`~shooting.problems.cruise_relaxed.discover_arcs`'s result."""
+    keys = ("success", "complete", "message", "steps", "structure", "singular_arc", "throttle", "eps_final",
+            "delta_scale", "time_s")
+    return {k: disc[k] for k in keys if k in disc}
+
+
+def _failed_discovery(name, case, cfg, sp, seed, defect0, t_seed, disc, t_solve):
+    """Result of a relaxed route whose continuation did not converge (status 2, no engine result)."""
+    steps = disc.get("steps", [])
+    out = CruiseResult(case=name, kind=case.kind, route="relaxed", seed_trajectory=seed, seed_params=sp,
+                       seed_time_s=t_seed, solve_time_s=t_solve, iterations=sum(s["iterations"] for s in steps),
+                       nfev=0, atmosphere="smooth", model=cfg.as_dict(), seed_J_kg_m=seed.J_kg_m,
+                       seed_periodicity_defect=float(defect0), continuation=[],
+                       paper={k: TABLE5[case.seed_case][k] for k in ("J_p_kg_m", "J_ss_kg_m", "savings_pct")},
+                       seed=dict(params=sp, mean_mach=seed.mean_mach, repaired=True),
+                       arc_discovery=_discovery_summary(disc))
+    out.update(status=2, success=False, optimal=False, message=MESSAGES[2].format(detail=disc["message"]))
     return out
 
 
