@@ -36,6 +36,9 @@ def register(sub):
                         "'relaxed' (arc structure discovered from the seed by the relaxed-throttle continuation, "
                         "then polished), a case name (continuation from that case's solution); default: "
                         + ", ".join(f"{k} {v}" for k, v in ROUTES.items()))
+    p.add_argument("--free-range", action="store_true",
+                   help="periodic-P1..P3: r_f free (transversality H = J + nu M_bar), reached by continuation in "
+                        "r_f from the fixed-r_f solution; periodic-P4 has r_f free already")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--no-us1976", action="store_true",
                    help="skip the re-solve under the tabulated 1976 standard atmosphere")
@@ -103,6 +106,9 @@ def format_result(res) -> str:
     rows += [["iterations, evaluations, solve time s",
               f"{res['iterations']}, {res['nfev']}, {res['solve_time_s']:.1f}"],
              ["route", res.get("route", "seed")]]
+    rc = res.get("range_continuation")
+    if rc:
+        rows.append(["free r_f (continuation in r_f)", rc["message"]])
     disc = res.get("arc_discovery")
     if disc:
         rows.append(["arc discovery (relaxed throttle)", disc["message"]])
@@ -157,7 +163,8 @@ def run(args) -> int:
     with open_sinks(mcap=args.mcap, rrd=args.rrd, name=f"solve-{args.case}") as sink:
         progress = None if args.json else (lambda s: print(s, file=sys.stderr, flush=True))
         res = solve_case(args.case, cfg, sinks=sink, both_atmospheres=not args.no_us1976, log=progress,
-                         compare=args.compare, route=None if args.route == "default" else args.route)
+                         compare=args.compare, route=None if args.route == "default" else args.route,
+                         free_range=True if args.free_range else None)
     if args.out:
         write_outputs(res, args.out)
     if args.json:

@@ -42,6 +42,7 @@ from .cruise_tpbvp import CruiseOCP, R_REF_M
 from .paper import TABLE5
 
 __all__ = ["CruiseCase", "CASES", "CruiseResult", "MESSAGES", "prepare_seed", "solve_case", "polish", "ROUTES",
+           "solve_free_range", "continuation_free_range", "range_transversality",
            "compare_with_parameterized",
            "periodic_bc", "damped_bc", "fd_bc_jac", "integrate_solution", "SEED_KEYS"]
 
@@ -113,7 +114,7 @@ class CruiseResult(OptimizeResult):
                 "savings_pct", "savings_vs_seed_pct", "J_ss_kg_m", "steady", "periodicity_defect",
                 "engine_residual", "iterations", "nfev", "solve_time_s", "us1976_solve_time_s",
                 "r_f_m", "r_u_m", "r_d_m", "switches_m", "mean_mach", "nu", "energy", "checks", "route",
-                "continuation", "phase", "arc_discovery", "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
+                "continuation", "range_continuation", "phase", "arc_discovery", "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
                 "glide_alpha_law_deg", "parameterized",
                 "seed", "paper", "atmosphere", "us1976", "histories_max", "model"]
         out = {k: self[k] for k in keys if k in self}
@@ -542,6 +543,125 @@ def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, t
     return ocp, res, steps
 
 
+def range_transversality(ocp: CruiseOCP, y0, y_end, p) -> float:
+    """R = H~(0) - J~ - nu M_bar, the derivative dJ~/d(ln r_f) of a fixed-r_f periodic extremal.
+
+    With x~' = r_f f and the mean Mach number held, dJ~/dr_f = int lam~^T f dtau
+    = (H~ - J~ - nu M_bar) / r_f (H~ is constant); R = 0 is the transversality condition of
+    the free-r_f problem.  R < 0: a longer period lowers J.
+    """
+    H0 = ocp.hamiltonian_value(np.asarray(y0, float)[:, None], ocp.throttle[0], p)[0]
+    return float(H0 - y_end[ocp.iJ] - ocp.nu(p) * ocp.mean_mach)
+
+
+#: bounds of the r_f continuation toward the free-r_f optimum, relative to the seed's r_f
+RANGE_BOUNDS = (0.4, 2.5)
+
+
+def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: int = 30, factor: float = 1.1,
+                            bounds=RANGE_BOUNDS, verbose: int = 0, log=None):
+    """From a converged fixed-r_f periodic solution to the free-r_f one.
+
+    r_f is stepped by ``factor`` in the direction that lowers J (the sign of
+    :func:`range_transversality`), each step a fixed-r_f solve, until R changes sign; the
+    free-r_f problem (transversality H~ = J~ + nu M_bar) is then solved from the bracketing
+    solution at the secant estimate of r_f.  If R keeps its sign up to ``bounds`` (times the
+    starting r_f), J has no interior minimum in r_f there and no free-r_f optimum is returned.
+
+    Returns
+    -------
+    ocp : CruiseOCP   (free_range=True on success)
+    res : engine result or None
+    steps : list of dict   r_f_m, success, iterations, J_kg_m, transversality
+    message : str
+    """
+    o, phase = prev["ocp"], prev["phase"]
+    x, y = _strip_switch_nodes(prev.engine.x, prev.engine.y, prev["p"], o.n_switch)
+    p = np.asarray(prev["p"], float)
+    r_f0 = o.r_f(p)
+    R = range_transversality(o, y[:, 0], prev.engine.y[:, -1], p)
+    steps = [dict(r_f_m=r_f0, success=True, iterations=0, J_kg_m=float(prev["J_kg_m"]), transversality=R)]
+    direction = 1.0 if R < 0 else -1.0
+    lo, hi = bounds[0] * r_f0, bounds[1] * r_f0
+    last = (o, x, y, p, R)
+    lstep = np.log(factor)
+    while True:
+        r_f = float(np.clip(o.r_f_m * np.exp(direction * lstep), lo, hi))
+        if r_f == o.r_f_m:
+            return o, None, steps, (f"dJ/dr_f of the fixed-r_f extremal keeps its sign from r_f = {r_f0:.0f} m "
+                                    f"to the bound {r_f:.0f} m ({bounds} x r_f): no interior minimum in r_f there "
+                                    f"(J {steps[0]['J_kg_m']:.7f} -> {steps[-1]['J_kg_m']:.7f} kg/m)")
+        on = dataclasses.replace(o, r_f_m=r_f)
+        r = _engine_solve(on, periodic_bc(on, phase), x, y, p, tol, min(max_iter, 15), None, "range continuation",
+                          verbose)
+        if not r.success or r.niter > 12:  # a slow step: the solution changes fast, halve the step
+            steps.append(dict(r_f_m=r_f, success=bool(r.success), iterations=int(r.niter)))
+            lstep /= 2.0
+            if lstep < np.log(1.005):
+                J_last = [st["J_kg_m"] for st in steps if "J_kg_m" in st][-1]
+                return o, None, steps, (f"the continuation in r_f stalled at r_f = {o.r_f_m:.0f} m "
+                                        f"(J {J_last:.7f} kg/m, still decreasing toward "
+                                        f"{'longer' if direction > 0 else 'shorter'} periods; the arc structure "
+                                        f"may change there): {r.message}")
+            continue
+        if r.niter <= 6:
+            lstep = min(1.5 * lstep, np.log(1.25))
+        Rn = range_transversality(on, r.y[:, 0], r.y[:, -1], r.p)
+        steps.append(dict(r_f_m=float(r_f), success=True, iterations=int(r.niter),
+                          J_kg_m=float(r.y[on.iJ, -1] * on.scales.J_kg_m), transversality=Rn))
+        if log:
+            log(f"range continuation: r_f {r_f:.0f} m, dJ~/dln r_f {Rn:+.3e} ({r.niter} iterations)")
+        x, y = _strip_switch_nodes(r.x, r.y, r.p, on.n_switch)
+        o, p = on, np.asarray(r.p, float)
+        if np.sign(Rn) != np.sign(last[4]):
+            break
+        last = (o, x, y, p, Rn)
+    # secant estimate of the zero of R in ln r_f, then the free-r_f problem from the nearer solution
+    (o1, x1, y1, p1, R1), R2 = last, Rn
+    l1, l2 = np.log(o1.r_f_m), np.log(o.r_f_m)
+    r_est = float(np.exp(l2 - R2 * (l2 - l1) / (R2 - R1)))
+    if abs(R1) < abs(R2):
+        o, x, y, p = o1, x1, y1, p1
+    of = dataclasses.replace(o, free_range=True, r_f_m=r_est)
+    pf = np.concatenate([p, [r_est / R_REF_M]])
+    r = _engine_solve(of, periodic_bc(of, phase), x, y, pf, tol, max_iter, None, "free r_f", verbose)
+    steps.append(dict(r_f_m=float(of.r_f(r.p)) if r.success else r_est, success=bool(r.success),
+                      iterations=int(r.niter), free=True))
+    if not r.success:
+        return of, None, steps, f"the free-r_f solve from r_f = {r_est:.0f} m failed: {r.message}"
+    return of, r, steps, f"free r_f reached by continuation in r_f ({len(steps) - 2} fixed-r_f steps)"
+
+
+def solve_free_range(name: str, base: ModelConfig = DEFAULT, *, prev: "CruiseResult | None" = None,
+                     tol: float = 1e-10, max_iter: int = 40, sinks=None, seed_cache=None, solution_cache=None,
+                     log=None, verbose: int = 0, **kw) -> CruiseResult:
+    """The free-r_f variant of a fixed-r_f periodic case (P1-P3): its fixed-r_f solution
+    (``prev``, or :func:`solve_case` with the keywords ``kw``), then :func:`continuation_free_range`.
+    Key ``range_continuation`` holds the r_f path; without an interior minimum in r_f the result
+    has status 2 and says so.  (No re-solve under the 1976 standard for this variant.)"""
+    if prev is None:
+        prev = solve_case(name, base, tol=tol, max_iter=max_iter, both_atmospheres=False, seed_cache=seed_cache,
+                          solution_cache=solution_cache, log=log, verbose=verbose, **kw)
+    if not prev.success:
+        return prev
+    t0 = time.perf_counter()
+    ocp, res, steps, msg = continuation_free_range(prev, tol, max_iter, verbose=verbose, log=log)
+    out = CruiseResult({k: v for k, v in prev.items() if k not in ("checks", "histories", "y0", "p")})
+    out.update(route=f"{prev['route']} + r_f continuation", range_continuation=dict(steps=steps, message=msg),
+               solve_time_s=prev["solve_time_s"] + time.perf_counter() - t0)
+    if res is None:
+        out.update(status=2, success=False, optimal=False, message=MESSAGES[2].format(detail=msg))
+        return out
+    if sinks is not None:  # the final solve once more, logged
+        xx, yy = _strip_switch_nodes(res.x, res.y, res.p, ocp.n_switch)
+        res = _engine_solve(ocp, periodic_bc(ocp, prev["phase"]), xx, yy, res.p, tol, max_iter, sinks, name,
+                            verbose)
+    out.update(ocp=ocp, engine=res, iterations=int(res.niter), nfev=int(res.nfev),
+               engine_residual=float(res.residual_norm))
+    _finish(out, ocp, periodic_bc(ocp, prev["phase"]), res.y[:, 0], np.asarray(res.p, float), CASES[name])
+    return out
+
+
 def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = None, params: dict | None = None,
                phase: str | None = None, free_range: bool | None = None, tol: float = 1e-10, max_iter: int = 40,
                nodes_per_arc: int = 10, sinks=None, both_atmospheres: bool = True, seed_cache: dict | None = None,
@@ -589,6 +709,12 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
     -------
     CruiseResult
     """
+    if free_range and name in CASES and CASES[name].kind == "damped":
+        raise InputError("free_range", "the damped case's r_f is part of its end conditions", "periodic cases")
+    if free_range and name in CASES and not CASES[name].free_range:
+        return solve_free_range(name, base, route=route, params=params, phase=phase, tol=tol, max_iter=max_iter,
+                                nodes_per_arc=nodes_per_arc, sinks=sinks, seed_cache=seed_cache,
+                                solution_cache=None, perturb=perturb, verbose=verbose, log=log)
     case, cfg, sp, seed, defect0, t_seed = _case_setup(name, base, params, free_range, seed_cache)
     m0 = cfg.vehicle.mass0_kg
     route = route or ROUTES[name]

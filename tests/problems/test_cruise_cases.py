@@ -82,3 +82,22 @@ def test_routes_from_the_seeds_reach_the_stored_solutions():
         r = solve_case(name, both_atmospheres=False, seed_cache=seeds, solution_cache=sols)
         assert r.success, r.message
         assert r.J_kg_m == pytest.approx(STORED[name]["J_kg_m"], rel=1e-8)
+
+
+def test_p2_free_range_by_continuation_in_r_f():
+    """P2 with r_f free: dJ/dr_f > 0 at the fixed r_f, so the continuation shortens the period
+    until the transversality condition holds; J falls below the fixed-r_f optimum."""
+    from shooting.problems.cruise_solve import range_transversality, solve_free_range
+
+    fixed = polish("periodic-P2", STORED["periodic-P2"]["restart"], seed_cache=_SEEDS)
+    R0 = range_transversality(fixed.ocp, fixed.y0, fixed.engine.y[:, -1], fixed.p)
+    assert R0 > 0  # a shorter period lowers J
+    r = solve_free_range("periodic-P2", prev=fixed)
+    assert r.status == 0, r.message
+    steps = r.range_continuation["steps"]
+    assert steps[-1]["free"] and all(st["r_f_m"] < 1_194_041.0 for st in steps[1:])
+    assert r.r_f_m == pytest.approx(1_097_379.0, rel=1e-3)
+    assert r.J_kg_m < fixed.J_kg_m * (1 - 1e-3)
+    H0 = r.histories["hamiltonian"][0]
+    assert H0 == pytest.approx(r.J_kg_m / 1e-3 + r.nu * r.mean_mach, rel=1e-9)  # transversality
+    assert r.checks["switching_sign_ok"] and r.periodicity_defect <= 1e-9

@@ -26,3 +26,11 @@ def test_solve_table_and_bad_case(capsys):
     with pytest.raises(SystemExit) as e:
         main(["solve", "--case", "periodic-P9"])
     assert e.value.code == 2
+
+
+@pytest.mark.parametrize("argv, field", [(["--route", "relaxed"], "route"), (["--free-range"], "free_range"),
+                                         (["--route", "periodic-P1"], "route")])
+def test_solve_options_the_damped_case_rejects(capsys, argv, field):
+    rc = main(["solve", "--case", "damped-P5"] + argv)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.count("\n") == 0 and field in err and "Traceback" not in err
