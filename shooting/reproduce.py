@@ -91,13 +91,22 @@ def stage_table5(out_dir, cfg, progress):
     return md, res
 
 
+#: the exact cases of the ``exact`` stage (None: all of them)
+EXACT_CASES = None
+
+
 def stage_exact(out_dir, cfg, progress):
     from .commands import solve as sv
 
-    res = sv.solve_all(cfg=cfg, out_dir=out_dir, log_context=lambda name: _log_context(out_dir, name),
-                       progress=progress)
-    md = sv.format_report(res)
-    return md, res
+    logs = lambda name: _log_context(out_dir, name)  # noqa: E731
+    res = sv.solve_all(cfg=cfg, out_dir=out_dir, log_context=logs, progress=progress, cases=EXACT_CASES)
+    extras = sv.solve_extras(res, cfg=cfg, out_dir=out_dir, log_context=logs, progress=progress)
+    md = sv.format_report(res) + "\n\n" + sv.format_extras(extras, res)
+    summary = {name: r.summary() for name, r in res.items()}
+    for kind, d in extras.items():
+        for name, r in d.items():
+            summary[f"{name} ({kind})"] = r.summary()
+    return md, summary
 
 
 STAGES = {"steady": stage_steady, "table2": stage_table2, "table5": stage_table5, "exact": stage_exact}
@@ -141,10 +150,16 @@ def reproduce(out_dir: str = os.path.join("runs", "out"), stages=None, cfg: Mode
         dt = time.perf_counter() - t0
         if status == "ok":
             summary["stages"][name] = {"status": status, "seconds": dt}
-            with open(os.path.join(out_dir, f"{name}.json"), "w") as f:
-                from .commands._common import dumps
+            from .commands._common import dumps
 
-                f.write(dumps(res, indent=1))
+            try:
+                text = dumps(res, indent=1)
+            except (TypeError, ValueError) as exc:  # the report still gets written
+                text = json.dumps({"error": f"results not JSON-serializable: {exc}"})
+                summary["ok"] = False
+                summary["stages"][name].update(status="failed", error=str(exc))
+            with open(os.path.join(out_dir, f"{name}.json"), "w") as f:
+                f.write(text)
         if progress:
             print(f"[reproduce] {name}: {status} ({dt:.1f} s)", file=progress, flush=True)
         sections.append(f"## {name} ({status}, {dt:.1f} s)\n\n{md}\n")

@@ -17,11 +17,12 @@ import numpy as np
 
 from logging_tools import add_log_arguments, open_sinks
 
-from ..problems.cruise_solve import CASES, ROUTES, solve_case
+from ..problems.cruise_solve import CASES, ROUTES, solve_case, solve_free_range
 from ..problems.paper import CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT
 from ._common import add_model_arguments, dumps, format_table, model_from_args
 
-__all__ = ["register", "run", "solve_all", "format_report", "format_result", "write_outputs"]
+__all__ = ["register", "run", "solve_all", "solve_extras", "format_report", "format_extras", "format_result",
+           "write_outputs"]
 
 JSON_KEYS = ("status", "success", "periodicity_defect", "J_kg_m", "seed_J_kg_m", "energy_corrected_J_kg_m",
              "savings_pct", "iterations")
@@ -193,6 +194,80 @@ def solve_all(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, p
         write_outputs(res, os.path.join(out_dir, "exact"))
         out[name] = res
     return out
+
+
+def solve_extras(results: dict, cfg=None, out_dir=os.path.join("runs", "out"), log_context=None,
+                 progress=None) -> dict:
+    """Beyond the default routes, for every periodic case of ``results`` (from :func:`solve_all`):
+    the arc structure discovered from the case's own seed (``route="relaxed"``) and the free-r_f
+    variant of the fixed-r_f cases (continuation in r_f from the converged solution).
+
+    Returns ``{"relaxed": {case: CruiseResult}, "free_range": {case: CruiseResult}}``; JSON and
+    figures under ``out_dir/exact`` as ``<case>-relaxed`` and ``<case>-free-range``.
+    """
+    from ..models.config import DEFAULT
+
+    cfg = DEFAULT if cfg is None else cfg
+    log = (lambda s: print(s, file=progress, flush=True)) if progress else None
+    extras, seeds = {"relaxed": {}, "free_range": {}}, {}
+    for name, r in results.items():
+        if CASES[name].kind != "periodic":
+            continue
+        variants = [("relaxed", lambda sink: solve_case(name, cfg, route="relaxed", both_atmospheres=False,
+                                                          seed_cache=seeds, sinks=sink, log=log))]
+        if not CASES[name].free_range and r.get("success"):
+            variants.append(("free_range", lambda sink: solve_free_range(name, cfg, prev=r, sinks=sink, log=log)))
+        for kind, run_it in variants:
+            tag = kind.replace("_", "-")
+            ctx = log_context(f"solve-{name}-{tag}") if log_context else nullcontext(None)
+            if log:
+                log(f"[exact] {name} ({tag}) ...")
+            with ctx as sink:
+                res = run_it(sink)
+            res["case"] = f"{name}-{tag}"
+            write_outputs(res, os.path.join(out_dir, "exact"))
+            res["case"] = name
+            extras[kind][name] = res
+    return extras
+
+
+def format_extras(extras: dict, results: dict) -> str:
+    """Markdown: the arc structures found from the seeds and the free-r_f variants."""
+    arcs = {0.0: "coast", 1.0: "burn"}
+    rows = ["| case | arcs found from its own seed (relaxed throttle) | switching points, km | J relaxed route "
+            "| J default route | difference | phase (relaxed / default) | status | discovery |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in extras.get("relaxed", {}).items():
+        d = r.get("arc_discovery", {})
+        base = results.get(name, {})
+        J, Jb = r.get("J_kg_m"), base.get("J_kg_m")
+        diff = f"{100 * (J / Jb - 1):+.3f} %" if J is not None and Jb else "-"
+        rows.append("| " + " | ".join([
+            name, " / ".join(arcs[t] for t in d.get("throttle", ())) or "-",
+            ", ".join(f"{v / 1e3:.0f}" for v in r.get("switches_m", [])) or "-", _fmt(J), _fmt(Jb), diff,
+            f"{r.get('phase')} / {base.get('phase')}", "optimal" if r.get("optimal") else f"status {r['status']}",
+            f"{d.get('time_s', float('nan')):.1f} s, eps to {d.get('eps_final', float('nan')):.2g}"
+            + (", SINGULAR-ARC CANDIDATE" if d.get("singular_arc") else "")]) + " |")
+    text = ("### Arc structure from each seed\n\nEach periodic case solved once more from its own parameterized "
+            "seed with the relaxed, entropy-regularized throttle continued toward eps -> 0 "
+            "(`shooting solve --route relaxed`), its arcs then polished as the bang-bang problem. The crest is at "
+            "r = 0 (phase gamma0); for varying mass that phase is a restriction, so its J may exceed the "
+            "default route's.\n\n" + "\n".join(rows) + "\n")
+    rows = ["| case | r_f fixed, km | J fixed | r_f free, km | J free | change | status / message |",
+            "|---|---|---|---|---|---|---|"]
+    for name, r in extras.get("free_range", {}).items():
+        base = results[name]
+        ok = r.get("success")
+        rows.append("| " + " | ".join([
+            name, f"{base['r_f_m'] / 1e3:,.1f}", _fmt(base.get("J_kg_m")),
+            f"{r['r_f_m'] / 1e3:,.1f}" if ok else "-", _fmt(r.get("J_kg_m")) if ok else "-",
+            f"{100 * (r['J_kg_m'] / base['J_kg_m'] - 1):+.3f} %" if ok else "-",
+            "optimal" if r.get("optimal") else r["range_continuation"]["message"] if "range_continuation" in r
+            else r["message"]]) + " |")
+    text += ("\n### Free r_f\n\nThe fixed-r_f cases with r_f free (transversality H = J + nu M_bar), reached by "
+             "continuation in r_f from the fixed-r_f solution (`shooting solve --free-range`).\n\n"
+             + "\n".join(rows) + "\n")
+    return text
 
 
 def format_report(results: dict) -> str:
