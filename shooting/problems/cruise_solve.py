@@ -529,7 +529,9 @@ def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, t
         Mn = M + h if abs(target - M) > abs(h) else target
         o = dataclasses.replace(ocp, mean_mach=float(Mn))
         xx, yy = _strip_switch_nodes(res.x, res.y, res.p, o.n_switch)
-        r = _engine_solve(o, periodic_bc(o, phase), xx, yy, res.p, tol, max_iter, None, "continuation", verbose)
+        # a continuation step converges in ~5 iterations or the step is too long: fail fast and halve it
+        r = _engine_solve(o, periodic_bc(o, phase), xx, yy, res.p, tol, min(max_iter, 15), None, "continuation",
+                          verbose)
         steps.append((float(Mn), bool(r.success), int(r.niter)))
         if log:
             log(f"continuation: mean Mach {Mn:.4f}: {'ok' if r.success else 'failed'} ({r.niter} iterations)")
