@@ -323,6 +323,13 @@ class _Newton:
                     lam *= 0.25
                     continue
                 dzb = -lin.solve(evt.F)
+                # the trial point meets the convergence test itself (defects and its simplified
+                # correction below tol): stop, even if it does not contract, which happens when
+                # the residual is at the integrator's noise floor
+                wt = 1.0 / (1.0 + np.abs(zt))
+                if is_converged(self.sh, evt, opts.tol, opts.bc_tol) and not lin.singular and \
+                        np.max(np.abs(dzb) * wt) <= opts.tol:
+                    return self.out(0, "", zt, evt)
                 theta = _wnorm(dzb, w) / ndz if ndz > 0 else 0.0
                 nFt = float(np.linalg.norm(evt.F))
                 # natural monotonicity (guarded against an exploding residual), or a residual
