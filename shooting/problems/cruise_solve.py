@@ -425,6 +425,20 @@ def _engine_solve(ocp, bc, x, y, p, tol, max_iter, sinks, name, verbose, **optio
                      problem_info={"case": name, "throttle_arcs": list(ocp.throttle)}, **options)
 
 
+def resampled_guess(res, ns: int, per_arc: int = 12):
+    """Nodes and node states for the next solve of a continuation, from an engine result.
+
+    ``per_arc`` nodes evenly spaced in each arc (switching points excluded: the engine places
+    them from ``p``), states from the result's dense output, so that the nodes the engine
+    inserted for one step do not accumulate along the path.
+    """
+    edges = np.concatenate([[0.0], np.asarray(res.p[:ns], float), [1.0]])
+    x = np.unique(np.concatenate([np.linspace(a, b, per_arc + 1)[:-1] for a, b in zip(edges[:-1], edges[1:])]
+                                 + [[1.0]]))
+    x, _ = _strip_switch_nodes(x, x[None], res.p, ns)
+    return x, np.asarray(res.sol(x), float)
+
+
 def _strip_switch_nodes(x, y, p, ns):
     sw = p[:ns]
     keep = np.ones(x.size, bool)
@@ -528,7 +542,7 @@ def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, t
     while abs(target - M) > 1e-13:
         Mn = M + h if abs(target - M) > abs(h) else target
         o = dataclasses.replace(ocp, mean_mach=float(Mn))
-        xx, yy = _strip_switch_nodes(res.x, res.y, res.p, o.n_switch)
+        xx, yy = resampled_guess(res, o.n_switch)
         # a continuation step converges in ~5 iterations or the step is too long: fail fast and halve it
         r = _engine_solve(o, periodic_bc(o, phase), xx, yy, res.p, tol, min(max_iter, 15), None, "continuation",
                           verbose)
@@ -613,7 +627,7 @@ def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: 
                           J_kg_m=float(r.y[on.iJ, -1] * on.scales.J_kg_m), transversality=Rn))
         if log:
             log(f"range continuation: r_f {r_f:.0f} m, dJ~/dln r_f {Rn:+.3e} ({r.niter} iterations)")
-        x, y = _strip_switch_nodes(r.x, r.y, r.p, on.n_switch)
+        x, y = resampled_guess(r, on.n_switch)
         o, p = on, np.asarray(r.p, float)
         if np.sign(Rn) != np.sign(last[4]):
             break
