@@ -610,18 +610,21 @@ def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: 
         on = dataclasses.replace(o, r_f_m=r_f)
         r = _engine_solve(on, periodic_bc(on, phase), x, y, p, tol, min(max_iter, 15), None, "range continuation",
                           verbose)
-        if not r.success or r.niter > 12:  # a slow step: the solution changes fast, halve the step
+        if not r.success or r.niter > 20:  # failed, or only by the engine's fallback: halve the step
             steps.append(dict(r_f_m=r_f, success=bool(r.success), iterations=int(r.niter)))
             lstep /= 2.0
             if lstep < np.log(1.005):
                 J_last = [st["J_kg_m"] for st in steps if "J_kg_m" in st][-1]
                 return o, None, steps, (f"the continuation in r_f stalled at r_f = {o.r_f_m:.0f} m "
                                         f"(J {J_last:.7f} kg/m, still decreasing toward "
-                                        f"{'longer' if direction > 0 else 'shorter'} periods; the arc structure "
-                                        f"may change there): {r.message}")
+                                        f"{'longer' if direction > 0 else 'shorter'} periods): steps of 0.5 % "
+                                        f"in r_f no longer converge directly (last: {r.niter} iterations), the "
+                                        f"arc structure may change there")
             continue
         if r.niter <= 6:
             lstep = min(1.5 * lstep, np.log(1.25))
+        elif r.niter > 10:
+            lstep /= 1.5
         Rn = range_transversality(on, r.y[:, 0], r.y[:, -1], r.p)
         steps.append(dict(r_f_m=float(r_f), success=True, iterations=int(r.niter),
                           J_kg_m=float(r.y[on.iJ, -1] * on.scales.J_kg_m), transversality=Rn))
