@@ -280,10 +280,14 @@ def format_report(results: dict) -> str:
         pp = r["paper"]
         rows.append("| " + " | ".join([
             name, f"{pp['J_p_kg_m']}", f"{pp['savings_pct']}", _fmt(r.get("seed_J_kg_m")), _fmt(r.get("J_kg_m")),
-            _fmt(r.get("J_us1976_kg_m")), _fmt(r.get("J_ss_kg_m")), _fmt(r.get("savings_pct"), "{:.2f}"),
+            _fmt(r.get("J_us1976_kg_m")), _fmt(r.get("J_ss_kg_m")),
+            _fmt(r.get("savings_pct"), "{:.2f}") if r.get("status") != 4 else
+            f"{_fmt(r.get('savings_pct'), '{:.0f}')} (glide); energy-corrected "
+            f"{_fmt(r.get('energy_corrected_savings_pct'), '{:+.1f}')}",
             _fmt(r.get("savings_vs_seed_pct"), "{:.2f}"), _fmt(r.get("energy_corrected_J_kg_m")),
             _fmt(r.get("periodicity_defect"), "{:.1e}"),
-            "optimal" if r.get("optimal") else f"status {r['status']}",
+            "degenerate (status 4)" if r.get("status") == 4 else "optimal" if r.get("optimal")
+            else f"status {r['status']}",
             (f"{r['parameterized']['J_kg_m']:.7f} ({r['parameterized']['mean_mach']:.3f})"
              if r.get("parameterized") else "-"),
             f"{_fmt((r.get('parameterized') or {}).get('J_exact_smooth_kg_m'))} / "
