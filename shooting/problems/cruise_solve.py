@@ -76,11 +76,11 @@ CASES = {
 }
 
 #: tolerance of the re-solves under the tabulated 1976 standard: its kinks make the shooting
-#: Jacobian only piecewise exact, Newton converges linearly there (J is still accurate to ~1e-8)
-US1976_TOL = 1e-8
-#: integrator options of those re-solves: every kink crossing costs rejected steps, and the
-#: engine's segments step in lockstep, so the local error tolerance is relaxed to 1e-8 and no
-#: nodes are inserted (J to ~1e-8 relative)
+#: Jacobian only piecewise exact and Newton converges linearly there; the residual's noise floor
+#: is set by the integrator tolerance below (1e-8), so the defects are asked to 1e-7 (J to ~1e-7)
+US1976_TOL = 1e-7
+#: integrator options of those re-solves: every kink crossing costs rejected steps (only in the
+#: segments crossing it), so the local error tolerance is relaxed to 1e-8 and no nodes are inserted
 US1976_OPTIONS = dict(rtol=1e-8, atol=1e-10, refine=False)
 
 #: default phase condition of each periodic case (see :data:`PHASES`)
@@ -905,7 +905,7 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
         out["checks"] = chk
         out["optimal"] = bool(chk["passed"] and chk["closure_defect"] < 1e-9)
     o76 = dataclasses.replace(o, cfg=o.cfg.replace(atmosphere="us1976"))
-    xx, yy = _strip_switch_nodes(r.x, r.y, r.p, o.n_switch)
+    xx, yy = resampled_guess(r, o.n_switch)
     r76 = _engine_solve(o76, periodic_bc(o76, res["phase"]), xx, yy, r.p, max(tol, US1976_TOL), 10, None,
                         res["case"] + " (us1976, parameterized level)", 0, **US1976_OPTIONS)
     out["success"] = bool(r76.success)
@@ -1082,7 +1082,7 @@ def _us1976(out, ocp, bc_smooth, res, p, case, tol, max_iter, sinks, name, verbo
     else:
         x0, h_f, gamma_f = _damped_ends(out["seed_params"], out["seed_trajectory"], ocp.cfg)
         bc = damped_bc(ocp76, x0, h_f, gamma_f)
-    x, y = _strip_switch_nodes(res.x, res.y, p, ocp.n_switch)
+    x, y = resampled_guess(res, ocp.n_switch)  # the smooth solve's refined mesh is not needed
     t0 = time.perf_counter()
     r76 = _engine_solve(ocp76, bc, x, y, p, max(tol, US1976_TOL), min(max_iter, 15), sinks, name + " (us1976)",
                         verbose, **US1976_OPTIONS)

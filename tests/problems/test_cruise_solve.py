@@ -79,3 +79,15 @@ def test_unknown_case_and_bad_phase():
     with pytest.raises(InputError):
         solve_case("periodic-P1", phase="free", seed_cache=_CACHE)
     assert set(CASES) == {"periodic-P1", "periodic-P2", "periodic-P3", "periodic-P4", "damped-P5"}
+
+
+def test_p1_resolved_under_the_tabulated_1976_standard(p1):
+    """The smooth solution re-solved under the kinked US 1976 standard (issue 6, item 2)."""
+    from shooting.problems.cruise_solve import _us1976
+
+    r = solve_case("periodic-P1", both_atmospheres=False, seed_cache=_CACHE)
+    _us1976(r, r.ocp, None, r.engine, r.p, CASES["periodic-P1"], 1e-10, 40, None, "periodic-P1", 0)
+    assert r.us1976["success"], r.us1976["message"]
+    assert r.J_us1976_kg_m != r.J_kg_m  # a different model ...
+    assert abs(r.J_us1976_kg_m / r.J_kg_m - 1) < 1e-4  # ... within 0.4 % of the smooth fit: J nearly equal
+    assert len(r.us1976["switches_m"]) == 2
