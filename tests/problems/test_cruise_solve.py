@@ -85,7 +85,7 @@ def test_p1_resolved_under_the_tabulated_1976_standard(p1):
     """The smooth solution re-solved under the kinked US 1976 standard (issue 6, item 2)."""
     from shooting.problems.cruise_solve import _us1976
 
-    r = solve_case("periodic-P1", both_atmospheres=False, seed_cache=_CACHE)
+    r = p1  # adds the us1976 keys to the shared result
     _us1976(r, r.ocp, None, r.engine, r.p, CASES["periodic-P1"], 1e-10, 40, None, "periodic-P1", 0)
     assert r.us1976["success"], r.us1976["message"]
     assert r.J_us1976_kg_m != r.J_kg_m  # a different model ...
