@@ -38,7 +38,7 @@ from .cruise_seed import augmented_seed_states, costate_seed
 from .cruise_tpbvp import CruiseOCP
 
 __all__ = ["RelaxedCruise", "relaxed_guess", "solve_relaxed", "arc_structure", "discover_arcs",
-           "EPS_SCHEDULE"]
+           "probe_structure", "EPS_SCHEDULE"]
 
 #: eps path of the continuation, relative to max |Delta| along the seed
 EPS_SCHEDULE = (0.3, 0.1, 0.03, 0.01, 0.003)
@@ -192,6 +192,47 @@ def arc_structure(prob: RelaxedCruise, sol, p, n_samples: int = 4001) -> dict:
                 intermediate_fraction=float(np.mean((s > S_LOW) & (s < 1.0 - S_LOW))), tau=tau, s=s, Delta=D)
 
 
+def _singular_candidate(fractions) -> bool:
+    """A singular-arc candidate: the intermediate-throttle fraction of the range does not shrink
+    with eps (more than 2 % of the range, and less than a 40 % drop over the last eps step)."""
+    fr = list(fractions)
+    return bool(len(fr) >= 2 and fr[-1] > 0.02 and fr[-1] > 0.6 * fr[-2])
+
+
+def probe_structure(ocp: CruiseOCP, res, bc_factory, schedule=(0.1, 0.03, 0.01, 0.003), n_nodes: int = 41,
+                    tol: float = 1e-8, max_iter: int = 30) -> dict:
+    """The relaxed throttle started from a converged bang-bang solution ``res`` of ``ocp``.
+
+    Says whether the arcs of that solution survive relaxation and whether the throttle stays
+    intermediate as eps shrinks (a singular-arc candidate), e.g. where a continuation stalls.
+
+    Returns
+    -------
+    dict: ``success``, ``throttle``, ``switches_tau``, ``intermediate_fraction`` (per eps),
+    ``singular_arc``, ``message``.
+    """
+    x = np.linspace(0.0, 1.0, n_nodes)
+    y = np.asarray(res.sol(x), float)
+    p_bb = np.asarray(res.p, float)
+    scale = float(np.max(np.abs(ocp.switching_function(y, p_bb)[0])))
+    p = np.array([ocp.nu(p_bb)]) if ocp.i_nu is not None else np.zeros(0)
+    o = dataclasses.replace(ocp, free_range=False, r_f_m=float(ocp.r_f(p_bb)))
+    steps, last = solve_relaxed(o, bc_factory, x, y, p, [f * scale for f in schedule], tol=tol, max_iter=max_iter,
+                                name="probe")
+    if last is None:
+        return dict(success=False, message=f"the relaxed problem did not converge: {steps[0]['message']}")
+    st = arc_structure(last[0], last[1].sol, last[1].p)
+    fr = [s_["intermediate_fraction"] for s_ in steps if s_["success"]]
+    singular = _singular_candidate(fr)
+    arcs = ", ".join({0.0: "coast", 1.0: "burn"}[t] for t in st["throttle"])
+    msg = (f"the relaxed throttle there gives the arcs ({arcs}), intermediate on "
+           f"{100 * fr[-1]:.0f} % of the range at eps = {schedule[len(fr) - 1]:g} max|Delta|")
+    if singular:
+        msg += ": a singular-arc candidate (Delta ~ 0 on an interval)"
+    return dict(success=True, throttle=st["throttle"], switches_tau=st["switches_tau"], intermediate_fraction=fr,
+                singular_arc=singular, message=msg)
+
+
 def discover_arcs(ocp: CruiseOCP, seed, p_seed, bc_factory, *, terminal: str = "periodic",
                   schedule=EPS_SCHEDULE, n_nodes: int = 41, nodes_per_arc: int = 10, tol: float = 1e-8,
                   max_iter: int = 40, log=None, name: str = "relaxed") -> dict:
@@ -234,9 +275,8 @@ def discover_arcs(ocp: CruiseOCP, seed, p_seed, bc_factory, *, terminal: str = "
         return out
     prob, r = last
     st = arc_structure(prob, r.sol, r.p)
-    # singular-arc candidate: the intermediate throttle does not shrink with eps
     fr = [s_["intermediate_fraction"] for s_ in steps if s_["success"]]
-    singular = bool(len(fr) >= 2 and fr[-1] > 0.02 and fr[-1] > 0.6 * fr[-2])
+    singular = _singular_candidate(fr)
     ns = len(st["switches_tau"])
     # the bang-bang guess: nodes_per_arc nodes in each arc from the relaxed dense output (the
     # relaxed solve refines its mesh around the steep throttle transitions; the polish needs none)

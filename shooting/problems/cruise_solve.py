@@ -600,6 +600,7 @@ def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: 
     direction = 1.0 if R < 0 else -1.0
     lo, hi = bounds[0] * r_f0, bounds[1] * r_f0
     last = (o, x, y, p, R)
+    last_res = prev.engine
     lstep = np.log(factor)
     while True:
         r_f = float(np.clip(o.r_f_m * np.exp(direction * lstep), lo, hi))
@@ -615,11 +616,17 @@ def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: 
             lstep /= 2.0
             if lstep < np.log(1.005):
                 J_last = [st["J_kg_m"] for st in steps if "J_kg_m" in st][-1]
+                from .cruise_relaxed import probe_structure
+
+                # the relaxed problem has no switching point to pin the phase on
+                probe = probe_structure(o, last_res, lambda oo: periodic_bc(oo, "gamma0" if phase == "switch"
+                                                                             else phase))
+                steps.append(dict(r_f_m=o.r_f_m, probe=probe))
                 return o, None, steps, (f"the continuation in r_f stalled at r_f = {o.r_f_m:.0f} m "
                                         f"(J {J_last:.7f} kg/m, still decreasing toward "
                                         f"{'longer' if direction > 0 else 'shorter'} periods): steps of 0.5 % "
-                                        f"in r_f no longer converge directly (last: {r.niter} iterations), the "
-                                        f"arc structure may change there")
+                                        f"in r_f no longer converge directly (last: {r.niter} iterations); "
+                                        + probe["message"])
             continue
         if r.niter <= 6:
             lstep = min(1.5 * lstep, np.log(1.25))
@@ -631,7 +638,7 @@ def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: 
         if log:
             log(f"range continuation: r_f {r_f:.0f} m, dJ~/dln r_f {Rn:+.3e} ({r.niter} iterations)")
         x, y = resampled_guess(r, on.n_switch)
-        o, p = on, np.asarray(r.p, float)
+        o, p, last_res = on, np.asarray(r.p, float), r
         if np.sign(Rn) != np.sign(last[4]):
             break
         last = (o, x, y, p, Rn)

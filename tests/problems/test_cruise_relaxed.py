@@ -120,3 +120,17 @@ def test_mass_varying_cases_from_their_own_seeds(name):
     assert h["mass_kg"][-1] < h["mass_kg"][0] and abs(h["costates"][3][-1]) < 1e-9
     if name == "periodic-P4":  # free r_f: transversality
         assert r.histories["hamiltonian"][0] == pytest.approx(r.J_kg_m / 1e-3 + r.nu * r.mean_mach, rel=1e-9)
+
+
+def test_probe_from_a_solution_keeps_its_arcs(p1_routes):
+    """The relaxed throttle started from a converged bang-bang solution (used where a
+    continuation stalls): P1's arcs survive, and the intermediate throttle shrinks with eps."""
+    from shooting.problems.cruise_relaxed import probe_structure
+    from shooting.problems.cruise_solve import periodic_bc
+
+    _, direct = p1_routes
+    pr = probe_structure(direct.ocp, direct.engine, lambda o: periodic_bc(o, "gamma0"))
+    assert pr["success"] and pr["throttle"] == (0.0, 1.0, 0.0) and not pr["singular_arc"]
+    fr = pr["intermediate_fraction"]
+    assert fr[-1] < 0.05 and fr[-1] < 0.5 * fr[-2]
+    np.testing.assert_allclose(pr["switches_tau"], np.array(direct.switches_m) / direct.r_f_m, atol=2e-3)
