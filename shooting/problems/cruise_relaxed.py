@@ -235,7 +235,7 @@ def probe_structure(ocp: CruiseOCP, res, bc_factory, schedule=(0.1, 0.03, 0.01, 
 
 def discover_arcs(ocp: CruiseOCP, seed, p_seed, bc_factory, *, terminal: str = "periodic",
                   schedule=EPS_SCHEDULE, n_nodes: int = 41, nodes_per_arc: int = 10, tol: float = 1e-8,
-                  max_iter: int = 40, log=None, name: str = "relaxed") -> dict:
+                  max_iter: int = 40, log=None, name: str = "relaxed", sinks=None) -> dict:
     """Relaxed-throttle continuation from a seed, and the arc structure it finds.
 
     Parameters
@@ -254,6 +254,8 @@ def discover_arcs(ocp: CruiseOCP, seed, p_seed, bc_factory, *, terminal: str = "
     nodes_per_arc : int
         Nodes per arc of the bang-bang guess returned.
     tol, max_iter : engine tolerance and iteration budget of each relaxed solve.
+    sinks : telemetry sink(s), optional
+        Every relaxed solve of the eps path is streamed to them (one solve per eps).
 
     Returns
     -------
@@ -267,7 +269,8 @@ def discover_arcs(ocp: CruiseOCP, seed, p_seed, bc_factory, *, terminal: str = "
     D = ocp.switching_function(y, p_seed)[0]
     scale = float(np.max(np.abs(D)))
     eps_abs = [f * scale for f in schedule]
-    steps, last = solve_relaxed(ocp, bc_factory, x, y, p, eps_abs, tol=tol, max_iter=max_iter, log=log, name=name)
+    steps, last = solve_relaxed(ocp, bc_factory, x, y, p, eps_abs, tol=tol, max_iter=max_iter, log=log, name=name,
+                                sinks=sinks)
     out = dict(steps=steps, delta_scale=scale, costate_fit=fit)
     if last is None:
         out.update(success=False, message=f"the relaxed problem did not converge at eps = {eps_abs[0]:.3g}: "

@@ -760,7 +760,7 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
         ocp0 = _ocp_for(case, cfg, seed, m0)
         ocp_fixed = dataclasses.replace(ocp0, free_range=False)
         disc = discover_arcs(ocp_fixed, seed, _initial_p(ocp_fixed, seed), lambda o: periodic_bc(o, phase),
-                             log=log, name=name)
+                             log=log, name=name, sinks=sinks)
         if not disc["success"]:
             return _failed_discovery(name, case, cfg, sp, seed, defect0, t_seed, disc, time.perf_counter() - t0)
         ocp = dataclasses.replace(ocp0, throttle=disc["throttle"])
