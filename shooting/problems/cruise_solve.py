@@ -575,7 +575,7 @@ RANGE_BOUNDS = (0.4, 2.5)
 
 
 def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: int = 30, factor: float = 1.1,
-                            bounds=RANGE_BOUNDS, verbose: int = 0, log=None):
+                            bounds=RANGE_BOUNDS, verbose: int = 0, log=None, sinks=None):
     """From a converged fixed-r_f periodic solution to the free-r_f one.
 
     r_f is stepped by ``factor`` in the direction that lowers J (the sign of
@@ -583,6 +583,7 @@ def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: 
     free-r_f problem (transversality H~ = J~ + nu M_bar) is then solved from the bracketing
     solution at the secant estimate of r_f.  If R keeps its sign up to ``bounds`` (times the
     starting r_f), J has no interior minimum in r_f there and no free-r_f optimum is returned.
+    Every solve of the path (fixed-r_f steps, the free-r_f solve) is streamed to ``sinks``.
 
     Returns
     -------
@@ -609,8 +610,8 @@ def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: 
                                     f"to the bound {r_f:.0f} m ({bounds} x r_f): no interior minimum in r_f there "
                                     f"(J {steps[0]['J_kg_m']:.7f} -> {steps[-1]['J_kg_m']:.7f} kg/m)")
         on = dataclasses.replace(o, r_f_m=r_f)
-        r = _engine_solve(on, periodic_bc(on, phase), x, y, p, tol, min(max_iter, 15), None, "range continuation",
-                          verbose)
+        r = _engine_solve(on, periodic_bc(on, phase), x, y, p, tol, min(max_iter, 15), sinks,
+                          f"{prev['case']} (r_f continuation, {r_f:.0f} m)", verbose)
         if not r.success or r.niter > 20:  # failed, or only by the engine's fallback: halve the step
             steps.append(dict(r_f_m=r_f, success=bool(r.success), iterations=int(r.niter)))
             lstep /= 2.0
@@ -650,7 +651,8 @@ def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: 
         o, x, y, p = o1, x1, y1, p1
     of = dataclasses.replace(o, free_range=True, r_f_m=r_est)
     pf = np.concatenate([p, [r_est / R_REF_M]])
-    r = _engine_solve(of, periodic_bc(of, phase), x, y, pf, tol, max_iter, None, "free r_f", verbose)
+    r = _engine_solve(of, periodic_bc(of, phase), x, y, pf, tol, max_iter, sinks,
+                      f"{prev['case']} (free r_f)", verbose)
     steps.append(dict(r_f_m=float(of.r_f(r.p)) if r.success else r_est, success=bool(r.success),
                       iterations=int(r.niter), free=True))
     if not r.success:
@@ -671,17 +673,13 @@ def solve_free_range(name: str, base: ModelConfig = DEFAULT, *, prev: "CruiseRes
     if not prev.success:
         return prev
     t0 = time.perf_counter()
-    ocp, res, steps, msg = continuation_free_range(prev, tol, max_iter, verbose=verbose, log=log)
+    ocp, res, steps, msg = continuation_free_range(prev, tol, max_iter, verbose=verbose, log=log, sinks=sinks)
     out = CruiseResult({k: v for k, v in prev.items() if k not in ("checks", "histories", "y0", "p")})
     out.update(route=f"{prev['route']} + r_f continuation", range_continuation=dict(steps=steps, message=msg),
                solve_time_s=prev["solve_time_s"] + time.perf_counter() - t0)
     if res is None:
         out.update(status=2, success=False, optimal=False, message=MESSAGES[2].format(detail=msg))
         return out
-    if sinks is not None:  # the final solve once more, logged
-        xx, yy = _strip_switch_nodes(res.x, res.y, res.p, ocp.n_switch)
-        res = _engine_solve(ocp, periodic_bc(ocp, prev["phase"]), xx, yy, res.p, tol, max_iter, sinks, name,
-                            verbose)
     out.update(ocp=ocp, engine=res, iterations=int(res.niter), nfev=int(res.nfev),
                engine_residual=float(res.residual_norm))
     _finish(out, ocp, periodic_bc(ocp, prev["phase"]), res.y[:, 0], np.asarray(res.p, float), CASES[name])
