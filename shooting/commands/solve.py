@@ -104,6 +104,9 @@ def format_result(res) -> str:
                          f"{'not worse' if pz['not_worse'] else 'WORSE'})"])
         elif not pz.get("success", True):
             rows.append(["comparison", "not completed: " + pz.get("message", "")[:80]])
+        if pz.get("smooth"):
+            rows.append(["smooth model: parameterized optimum / exact at its mean Mach, kg/m",
+                         _smooth_comparison(pz["smooth"])])
     rows += [["iterations, evaluations, solve time s",
               f"{res['iterations']}, {res['nfev']}, {res['solve_time_s']:.1f}"],
              ["route", res.get("route", "seed")]]
@@ -270,12 +273,22 @@ def format_extras(extras: dict, results: dict) -> str:
     return text
 
 
+def _smooth_comparison(d) -> str:
+    if not d:
+        return "-"
+    if not d.get("success"):
+        return "not completed"
+    return (f"{d['J_parameterized_kg_m']:.7f} / {d['J_exact_kg_m']:.7f} ({d['savings_vs_parameterized_pct']:.2f} %, "
+            f"{'not worse' if d['not_worse'] else 'WORSE'})")
+
+
 def format_report(results: dict) -> str:
     """Markdown section: the paper, the parameterized seeds and the exact solutions side by side."""
     rows = ["| case | paper J_p (ref.) | paper savings % (ref.) | seed J (repaired) | exact J smooth | exact J US1976 "
             "| steady J (same mean Mach) | savings vs steady % | vs seed % | energy-corr. J | defect | status "
-            "| param. optimum J, US1976 (its mean Mach) | exact J there: smooth / US1976 |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "| param. optimum J, US1976 (its mean Mach) | exact J there: smooth / US1976 "
+            "| smooth model: param. optimum J / exact J at its mean Mach (exact saving) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in results.items():
         pp = r["paper"]
         rows.append("| " + " | ".join([
@@ -291,13 +304,17 @@ def format_report(results: dict) -> str:
             (f"{r['parameterized']['J_kg_m']:.7f} ({r['parameterized']['mean_mach']:.3f})"
              if r.get("parameterized") else "-"),
             f"{_fmt((r.get('parameterized') or {}).get('J_exact_smooth_kg_m'))} / "
-            f"{_fmt((r.get('parameterized') or {}).get('J_exact_us1976_kg_m'))}"]) + " |")
+            f"{_fmt((r.get('parameterized') or {}).get('J_exact_us1976_kg_m'))}",
+            _smooth_comparison((r.get("parameterized") or {}).get("smooth"))]) + " |")
     cm = CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT["unconstrained"]
     text = "\n".join(rows)
     text += (f"\n\nReference (not a target): Chuang and Morimoto's unconstrained optimal periodic solution "
              f"saved {cm} % against their steady cruise. Savings here are against steady cruise at the "
              "*same range-mean Mach number* (optimal altitude), the seed is the parameterized set "
-             "repaired to exact periodicity at the same mean Mach and r_f. Figures: `exact/<case>.png`.\n")
+             "repaired to exact periodicity at the same mean Mach and r_f. The last three columns compare "
+             "with the parameterized optimum of issue 3 (M0 held): in the 1976 standard, and entirely in the "
+             "smooth atmosphere (parameterized optimum re-optimized there), where the re-solve under the "
+             "standard stalls on its kinks. Figures: `exact/<case>.png`.\n")
     for name, r in results.items():
         if not r.get("success"):
             text += f"\n* **{name}**: {r['message']}"

@@ -880,7 +880,10 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
     range-mean Mach number M_p is the energy level.  The exact solution is continued in the
     mean Mach number to M_p (smooth atmosphere) and re-solved under the 1976 standard, so
     that both J are in the same model at the same energy level and r_f.  An optimal solution
-    cannot lose to a suboptimal one: ``not_worse`` says whether that holds.
+    cannot lose to a suboptimal one: ``not_worse`` says whether that holds.  Key ``smooth``: the
+    same comparison entirely in the smooth atmosphere (the parameterized optimum re-optimized
+    there, the exact solution continued to its energy level), available where the re-solve under
+    the tabulated standard stalls on its kinks.
     """
     from .parameterized import parameterized_optimum
 
@@ -909,6 +912,7 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
         chk["closure_defect"] = _defect(o, r.y[:, 0], traj["y_end"], "periodic")
         out["checks"] = chk
         out["optimal"] = bool(chk["passed"] and chk["closure_defect"] < 1e-9)
+    out["smooth"] = _compare_in_smooth_model(case, base, mode, o, r, res["phase"], tol, max_iter)
     o76 = dataclasses.replace(o, cfg=o.cfg.replace(atmosphere="us1976"))
     xx, yy = resampled_guess(r, o.n_switch)
     r76 = _engine_solve(o76, periodic_bc(o76, res["phase"]), xx, yy, r.p, max(tol, US1976_TOL), 10, None,
@@ -920,6 +924,38 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
                    not_worse=bool(J76 <= J_p * (1.0 + 1e-9)), r_f_exact_m=float(o76.r_f(r76.p)))
     else:
         out["message"] = r76.message
+    return out
+
+
+def _compare_in_smooth_model(case, base, mode, o, r, phase, tol, max_iter) -> dict:
+    """The parameterized optimum re-optimized in the smooth atmosphere (the TPBVP's model) and the
+    exact solution continued to its energy level: both J in one model, at one energy level and r_f."""
+    from .param_opt import optimize
+    from .parameterized import parameterized_optimum, trajectory
+
+    cfg_s = case_config(case.seed_case, base).replace(atmosphere="smooth")
+    d = parameterized_optimum(case.seed_case, mode, cfg_s)
+    params, opt = d["params"], d["result"]
+    if opt is not None and not opt.success:  # from the published set; retry from the US 1976 optimum
+        d76 = parameterized_optimum(case.seed_case, mode, None if base == DEFAULT else case_config(case.seed_case, base))
+        opt = optimize(case.seed_case, d76["params"], cfg_s, fixed=("M0",) if mode == "fixed_M0" else ())
+        params = dict(opt.params)
+    if opt is not None and not opt.success:
+        return dict(success=False, message=f"the parameterized optimization in the smooth atmosphere failed: "
+                                           f"{opt.message}")
+    tr = trajectory(params, case.seed_case, cfg_s)
+    M_s = float(np.trapezoid(tr.mach, tr.r_m) / (tr.r_m[-1] - tr.r_m[0]))
+    J_s = float(tr.summary["J_kg_m"])
+    out = dict(J_parameterized_kg_m=J_s, mean_mach=M_s, params=params)
+    x, y = resampled_guess(r, o.n_switch)
+    o2, r2, _ = continuation_mean_mach(o, phase, x, y, np.asarray(r.p, float), M_s, tol, max_iter)
+    out["success"] = bool(r2.success)
+    if r2.success:
+        J = float(r2.y[o2.iJ, -1] * o2.scales.J_kg_m)
+        out.update(J_exact_kg_m=J, savings_vs_parameterized_pct=100.0 * (1.0 - J / J_s),
+                   not_worse=bool(J <= J_s * (1.0 + 1e-9)))
+    else:
+        out["message"] = r2.message
     return out
 
 

@@ -101,3 +101,18 @@ def test_p2_free_range_by_continuation_in_r_f():
     H0 = r.histories["hamiltonian"][0]
     assert H0 == pytest.approx(r.J_kg_m / 1e-3 + r.nu * r.mean_mach, rel=1e-9)  # transversality
     assert r.checks["switching_sign_ok"] and r.periodicity_defect <= 1e-9
+
+
+def test_p2_not_worse_than_the_parameterized_optimum_in_one_model():
+    """Issue 6, item 7, in the smooth atmosphere: the parameterized P2 optimum (M0 held) re-optimized
+    there, the exact solution continued to its mean Mach: the optimum cannot lose."""
+    from shooting.models.config import DEFAULT
+    from shooting.problems.cruise_solve import CASES, _compare_in_smooth_model
+
+    fixed = polish("periodic-P2", STORED["periodic-P2"]["restart"], seed_cache=_SEEDS)
+    d = _compare_in_smooth_model(CASES["periodic-P2"], DEFAULT, "fixed_M0", fixed.ocp, fixed.engine, "switch",
+                                 1e-10, 30)
+    assert d["success"], d.get("message")
+    assert d["mean_mach"] > fixed.mean_mach + 0.2  # the parameterized optimum flies faster than the seed
+    assert d["not_worse"] and d["J_exact_kg_m"] < d["J_parameterized_kg_m"]
+    assert d["savings_vs_parameterized_pct"] == pytest.approx(1.70, abs=0.05)
