@@ -1,7 +1,7 @@
 """Exact P2-P4 re-converged from stored solutions: necessary conditions and the results of issue 6.
 
 The stored initial states come from the continuation routes of ``solve_case`` (P1 -> P2 -> P3 -> P4,
-several minutes); ``polish`` re-converges them in a few Newton iterations.  Set
+about 30 s on 2 cores); ``polish`` re-converges them in a few Newton iterations.  Set
 SHOOTING_SLOW_TESTS=1 to run the full routes from the seeds as well.
 """
 import os
@@ -75,7 +75,9 @@ def test_beats_seed_and_steady(solved):
         assert H0 == pytest.approx(r.J_kg_m / 1e-3 + r.nu * r.mean_mach, rel=1e-9)
 
 
-@pytest.mark.skipif(not os.environ.get("SHOOTING_SLOW_TESTS"), reason="minutes: set SHOOTING_SLOW_TESTS=1")
+@pytest.mark.skipif(not os.environ.get("SHOOTING_SLOW_TESTS"),
+                    reason="about 30 s (the default continuation routes; the relaxed routes from the seeds "
+                           "are tested fast): set SHOOTING_SLOW_TESTS=1")
 def test_routes_from_the_seeds_reach_the_stored_solutions():
     seeds, sols = {}, {}
     for name in STORED:
