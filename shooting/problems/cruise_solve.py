@@ -100,6 +100,9 @@ MESSAGES = {
     4: "Degenerate problem: an engine-off glide meets the end conditions, so the minimum fuel is zero "
        "(every such glide is optimal; MODEL.md item 3). J = 0 is bought entirely by the energy drawn "
        "down over the period: compare the energy-corrected fuel per range with steady cruise.",
+    5: "Converged to a free-r_f extremal that is a MAXIMUM of J over r_f (the transversality condition "
+       "holds at every stationary point), not an optimum; the continuation in r_f toward lower J did not "
+       "reach a minimum ({detail}). Try: the fixed-r_f problem, or a wider r_f range.",
 }
 
 
@@ -114,7 +117,7 @@ class CruiseResult(OptimizeResult):
                 "savings_pct", "savings_vs_seed_pct", "J_ss_kg_m", "steady", "periodicity_defect",
                 "engine_residual", "iterations", "nfev", "solve_time_s", "us1976_solve_time_s",
                 "r_f_m", "r_u_m", "r_d_m", "switches_m", "mean_mach", "nu", "energy", "checks", "route",
-                "continuation", "range_continuation", "phase", "arc_discovery", "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
+                "continuation", "range_continuation", "r_f_second_order", "phase", "arc_discovery", "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
                 "glide_alpha_law_deg", "parameterized",
                 "seed", "paper", "atmosphere", "us1976", "histories_max", "model"]
         out = {k: self[k] for k in keys if k in self}
@@ -660,6 +663,106 @@ def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: 
     return of, r, steps, f"free r_f reached by continuation in r_f ({len(steps) - 2} fixed-r_f steps)"
 
 
+def continuation_to_range(ocp: CruiseOCP, phase: str, res, target_m: float, tol: float = 1e-10,
+                          max_iter: int = 30, max_step: float = 0.05, min_step: float = 0.002):
+    """A free-r_f solution ``res`` of ``ocp`` with r_f then held fixed and stepped to ``target_m``
+    (steps in ln r_f of at most ``max_step``, halved on failure).
+
+    Returns ``(ocp_fixed, engine result or None, steps)``.
+    """
+    p = np.asarray(res.p, float)
+    rf = float(ocp.r_f(p))
+    o = dataclasses.replace(ocp, free_range=False, r_f_m=rf) if ocp.free_range else ocp
+    p = p[:-1] if ocp.free_range else p
+    x, y = resampled_guess(res, ocp.n_switch)
+    steps, last, h = [], None, max_step
+    while True:
+        gap = np.log(target_m / o.r_f_m)
+        if abs(gap) < 1e-12 and last is not None:
+            return o, last, steps
+        r_new = float(o.r_f_m * np.exp(np.clip(gap, -h, h)))
+        on = dataclasses.replace(o, r_f_m=r_new)
+        r = _engine_solve(on, periodic_bc(on, phase), x, y, p, tol, min(max_iter, 15), None,
+                          f"r_f continuation to {target_m:.0f} m", 0)
+        steps.append(dict(r_f_m=r_new, success=bool(r.success), iterations=int(r.niter)))
+        if r.success:
+            o, last, p = on, r, np.asarray(r.p, float)
+            x, y = resampled_guess(r, on.n_switch)
+            if abs(np.log(target_m / r_new)) < 1e-12:
+                return o, last, steps
+        else:
+            h /= 2.0
+            if h < min_step:
+                return o, None, steps
+
+
+def r_f_second_order(ocp: CruiseOCP, res, phase: str, tol: float = 1e-10, rel: float = 0.03, name: str = "") -> dict:
+    """Is a free-r_f extremal a minimum of J over r_f?  The slope R = dJ~/d ln r_f
+    (:func:`range_transversality`) of the fixed-r_f extremals at r_f e^{-rel} and r_f e^{+rel}:
+    R_minus < 0 < R_plus is a minimum, R_minus > 0 > R_plus a maximum.
+
+    Returns a dict with ``kind`` ("minimum", "maximum" or "inconclusive"), ``R_minus``,
+    ``R_plus``, ``J_minus_kg_m``, ``J_plus_kg_m`` and ``sides`` (the two (ocp, engine result)
+    pairs, for a continuation from them; not JSON).
+    """
+    p = np.asarray(res.p, float)
+    rf = ocp.r_f(p)
+    x, y = resampled_guess(res, ocp.n_switch)
+    out, sides = dict(rel=rel, r_f_m=float(rf)), []
+    for sgn, key in ((-1, "minus"), (1, "plus")):
+        on = dataclasses.replace(ocp, free_range=False, r_f_m=float(rf * np.exp(sgn * rel)))
+        r = _engine_solve(on, periodic_bc(on, phase), x, y, p[:-1], tol, 15, None,
+                          f"{name} (fixed r_f {on.r_f_m:.0f} m, second-order check)", 0)
+        if not r.success:
+            out.update(kind="inconclusive", message=f"the fixed-r_f solve at {on.r_f_m:.0f} m failed: {r.message}")
+            out["sides"] = sides
+            return out
+        out[f"R_{key}"] = range_transversality(on, r.y[:, 0], r.y[:, -1], r.p)
+        out[f"J_{key}_kg_m"] = float(r.y[on.iJ, -1] * on.scales.J_kg_m)
+        sides.append((on, r))
+    Rm, Rp = out["R_minus"], out["R_plus"]
+    out["kind"] = "minimum" if Rm < 0 < Rp else "maximum" if Rm > 0 > Rp else "inconclusive"
+    out["sides"] = sides
+    return out
+
+
+def _ensure_minimum_in_range(ocp: CruiseOCP, res, phase: str, name: str, tol: float, max_iter: int, sinks=None,
+                             log=None):
+    """A free-r_f extremal checked by :func:`r_f_second_order`; at a maximum of J, the continuation
+    in r_f (:func:`continuation_free_range`) is run from both sides and the lower minimum taken.
+
+    Returns ``(ocp, res, check)``; ``check`` is JSON-able, with ``kind`` of the returned extremal.
+    """
+    chk = r_f_second_order(ocp, res, phase, tol, name=name)
+    sides = chk.pop("sides")
+    if chk["kind"] != "maximum":
+        return ocp, res, chk
+    if log:
+        log(f"{name}: the free-r_f extremal at r_f = {chk['r_f_m']:.0f} m is a maximum of J over r_f; "
+            "continuation in r_f from both sides")
+    best, tried = None, []
+    for on, r in sides:
+        prev = CruiseResult(ocp=on, phase=phase, engine=r, p=np.asarray(r.p, float), case=name,
+                            J_kg_m=float(r.y[on.iJ, -1] * on.scales.J_kg_m))
+        o2, r2, steps, msg = continuation_free_range(prev, tol, max_iter, log=log, sinks=sinks)
+        tried.append(dict(start_r_f_m=on.r_f_m, message=msg, steps=steps))
+        if r2 is not None:
+            J2 = float(r2.y[o2.iJ, -1] * o2.scales.J_kg_m)
+            if best is None or J2 < best[2]:
+                best = (o2, r2, J2)
+    chk["maximum_at"] = dict(r_f_m=chk["r_f_m"], J_kg_m=float(res.y[ocp.iJ, -1] * ocp.scales.J_kg_m))
+    chk["continuations"] = tried
+    if best is None:
+        chk["message"] = "; ".join(t["message"] for t in tried)
+        return ocp, res, chk
+    o2, r2, _ = best
+    chk2 = r_f_second_order(o2, r2, phase, tol, name=name)
+    chk2.pop("sides")
+    chk.update({k: chk2[k] for k in ("kind", "r_f_m", "R_minus", "R_plus", "J_minus_kg_m", "J_plus_kg_m")
+                if k in chk2})
+    return o2, r2, chk
+
+
 def solve_free_range(name: str, base: ModelConfig = DEFAULT, *, prev: "CruiseResult | None" = None,
                      tol: float = 1e-10, max_iter: int = 40, sinks=None, seed_cache=None, solution_cache=None,
                      log=None, verbose: int = 0, **kw) -> CruiseResult:
@@ -824,6 +927,10 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
         if res.success and sinks is not None:  # the final solve once more, logged
             xx, yy = _strip_switch_nodes(res.x, res.y, res.p, ocp.n_switch)
             res = _engine_solve(ocp, bc, xx, yy, res.p, tol, max_iter, sinks, name, verbose)
+    r_f_check = None
+    if res.success and ocp.free_range and case.kind == "periodic":  # a minimum over r_f, not just stationary
+        ocp, res, r_f_check = _ensure_minimum_in_range(ocp, res, phase, name, tol, max_iter, sinks, log)
+        bc = periodic_bc(ocp, phase)
     t_solve = time.perf_counter() - t0
     out = CruiseResult(case=name, kind=case.kind, ocp=ocp, engine=res, seed_trajectory=seed, seed_fit=fit,
                        seed_params=sp, seed_time_s=t_seed, solve_time_s=t_solve, iterations=int(res.niter),
@@ -841,6 +948,11 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
         return out
     p = np.asarray(res.p, float)
     _finish(out, ocp, bc, res.y[:, 0], p, case)
+    if r_f_check is not None:
+        out["r_f_second_order"] = r_f_check
+        if r_f_check["kind"] == "maximum" and out["status"] == 0:
+            out.update(status=5, success=False, optimal=False,
+                       message=MESSAGES[5].format(detail=r_f_check.get("message", "")))
     if solution_cache is not None and out.success:
         solution_cache[name] = out
     if both_atmospheres:
@@ -898,6 +1010,16 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
         return out
     ocp, p = res["ocp"], res["p"]
     x, y = _strip_switch_nodes(res.engine.x, res.engine.y, p, ocp.n_switch)
+    if ocp.free_range:  # compare at the parameterized optimum's r_f (held fixed), as well as its energy level
+        if log:
+            log(f"{res['case']}: r_f fixed and continued to the parameterized optimum's {out['r_f_m']:.0f} m")
+        ocp, rr, rsteps = continuation_to_range(ocp, res["phase"], res.engine, out["r_f_m"], tol, max_iter)
+        out["range_continuation"] = rsteps
+        if rr is None or not rr.success:
+            out.update(success=False, message="the continuation to the parameterized optimum's r_f failed")
+            return out
+        p = np.asarray(rr.p, float)
+        x, y = resampled_guess(rr, ocp.n_switch)
     if log:
         log(f"{res['case']}: continuation to the parameterized optimum's mean Mach {M_p:.4f}")
     o, r, steps = continuation_mean_mach(ocp, res["phase"], x, y, p, M_p, tol, max_iter, log=log)

@@ -25,12 +25,12 @@ STORED = {
                      throttle=[1.0, 0.0], mean_mach=14.970888456273478, r_f_m=1194041.0,
                      phase='switch'),
         J_kg_m=0.001585630417588318),
-    "periodic-P4": dict(
-        restart=dict(y0=[4.210989463082124, 4.8406363377843205, 0.061532066278421775, 8.993, -0.0703685058182393, -3.647757611958729, -0.2209466767703952, 0.18529367199391866, 0.0, 0.0],
-                     p=[0.5132062524845088, 0.2548283393164061, 1.4281221316842903],
-                     throttle=[1.0, 0.0], mean_mach=15.251292831350854, r_f_m=1194041.0,
+    "periodic-P4": dict(  # the minimum over r_f (1,153 km); the extremal at 1,428 km is a maximum
+        restart=dict(y0=[3.885040150684152, 4.844023743536336, 0.059874070402471405, 8.993, -0.10677279996635948, -4.540179218665658, -0.2820416049144139, 0.1784171140995095, 0.0, 0.0],
+                     p=[0.43476861590093335, 0.24131614528820308, 1.1532928502706725],
+                     throttle=[1.0, 0.0], mean_mach=15.251292831350854, r_f_m=1173225.9432166836,
                      phase='switch'),
-        J_kg_m=0.0015182601305075076),
+        J_kg_m=0.0015139935861599027),
 }
 
 _SEEDS = {}
@@ -118,3 +118,27 @@ def test_p2_not_worse_than_the_parameterized_optimum_in_one_model():
     assert d["mean_mach"] > fixed.mean_mach + 0.2  # the parameterized optimum flies faster than the seed
     assert d["not_worse"] and d["J_exact_kg_m"] < d["J_parameterized_kg_m"]
     assert d["savings_vs_parameterized_pct"] == pytest.approx(1.70, abs=0.05)
+
+
+#: the free-r_f P4 extremal the engine reaches first (transversality holds): a MAXIMUM of J over r_f
+P4_MAXIMUM = dict(y0=[4.210989463082124, 4.8406363377843205, 0.061532066278421775, 8.993, -0.0703685058182393,
+                      -3.647757611958729, -0.2209466767703952, 0.18529367199391866, 0.0, 0.0],
+                  p=[0.5132062524845088, 0.2548283393164061, 1.4281221316842903],
+                  throttle=[1.0, 0.0], mean_mach=15.251292831350854, r_f_m=1194041.0, phase='switch')
+
+
+@pytest.mark.parametrize("restart, kind", [(P4_MAXIMUM, "maximum"), (STORED["periodic-P4"]["restart"], "minimum")])
+def test_p4_second_order_condition_in_r_f(restart, kind):
+    """The transversality condition holds at any stationary point of J(r_f): the fixed-r_f slopes on
+    either side tell a minimum from a maximum."""
+    from shooting.problems.cruise_solve import r_f_second_order
+
+    r = polish("periodic-P4", restart, seed_cache=_SEEDS)
+    assert r.status == 0  # first-order conditions hold at both
+    chk = r_f_second_order(r.ocp, r.engine, r.phase)
+    assert chk["kind"] == kind
+    J = r.J_kg_m
+    if kind == "minimum":
+        assert J < chk["J_minus_kg_m"] and J < chk["J_plus_kg_m"]
+    else:
+        assert J > chk["J_minus_kg_m"] and J > chk["J_plus_kg_m"]
