@@ -202,11 +202,8 @@ class Shooting:
         n = self.n
         model = self.model
         hc = h[:, None]
-        arc = np.asarray(arc)
-        scalar_arc = arc.ndim == 0
-
         def sub(idx):  # the segments being evaluated
-            return a[idx], h[idx], hc[idx], arc if scalar_arc else arc[idx]
+            return a[idx], h[idx], hc[idx], arc[idx]
 
         if not sens:
             def rhs(tau, Z, idx):
