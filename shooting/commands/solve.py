@@ -17,6 +17,7 @@ import numpy as np
 
 from logging_tools import add_log_arguments, open_sinks
 
+from ..problems.cruise_relaxed import ARC_NAMES
 from ..problems.cruise_solve import CASES, ROUTES, solve_case, solve_free_range
 from ..problems.paper import CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT
 from ._common import add_model_arguments, dumps, format_table, model_from_args
@@ -58,6 +59,8 @@ def _fmt(v, f="{:.7f}"):
 def format_result(res) -> str:
     """A readable summary table of one :class:`~shooting.problems.cruise_solve.CruiseResult`."""
     rows = [["status", f"{res['status']} ({'optimal' if res.get('optimal') else 'not an optimum'})"]]
+    pp = res["paper"]
+    paper = ["paper: J_p, J_ss kg/m, savings %", f"{pp['J_p_kg_m']}, {pp['J_ss_kg_m']}, {pp['savings_pct']} (reference)"]
     if res.get("status") == 4:
         rows += [["J (zero-fuel glide), kg/m", _fmt(res["J_kg_m"])],
                  ["energy-corrected J (glide), kg/m", _fmt(res["energy_corrected_J_kg_m"])],
@@ -68,8 +71,7 @@ def format_result(res) -> str:
                   f"{_fmt(res.get('energy_corrected_savings_pct'), '{:.2f}')} / "
                   f"{_fmt(res.get('seed_energy_corrected_savings_pct'), '{:.2f}')}"],
                  ["energy change e(r_f)/e(0) - 1", f"{res['energy']['relative_change']:.4f}"],
-                 ["paper: J_p, J_ss kg/m, savings %",
-                  f"{res['paper']['J_p_kg_m']}, {res['paper']['J_ss_kg_m']}, {res['paper']['savings_pct']} (reference)"],
+                 paper,
                  ["terminal defect", f"{res['periodicity_defect']:.2e}"]]
     elif "J_kg_m" in res:
         c = res["checks"]
@@ -80,8 +82,7 @@ def format_result(res) -> str:
                  ["energy-corrected J, kg/m", _fmt(res["energy_corrected_J_kg_m"])],
                  ["savings vs steady / vs seed, %",
                   f"{_fmt(res.get('savings_pct'), '{:.3f}')} / {_fmt(res['savings_vs_seed_pct'], '{:.3f}')}"],
-                 ["paper: J_p, J_ss kg/m, savings %",
-                  f"{res['paper']['J_p_kg_m']}, {res['paper']['J_ss_kg_m']}, {res['paper']['savings_pct']} (reference)"],
+                 paper,
                  ["mean Mach, r_f m", f"{res['mean_mach']:.4f}, {res['r_f_m']:.0f}"],
                  ["switching points, m", ", ".join(f"{s:.0f}" for s in res["switches_m"])],
                  ["periodicity / terminal defect", f"{res['periodicity_defect']:.2e}"],
@@ -236,7 +237,6 @@ def solve_extras(results: dict, cfg=None, out_dir=os.path.join("runs", "out"), l
 
 def format_extras(extras: dict, results: dict) -> str:
     """Markdown: the arc structures found from the seeds and the free-r_f variants."""
-    arcs = {0.0: "coast", 1.0: "burn"}
     rows = ["| case | arcs found from its own seed (relaxed throttle) | switching points, km | J relaxed route "
             "| J default route | difference | phase (relaxed / default) | status | discovery |",
             "|---|---|---|---|---|---|---|---|---|"]
@@ -246,7 +246,7 @@ def format_extras(extras: dict, results: dict) -> str:
         J, Jb = r.get("J_kg_m"), base.get("J_kg_m")
         diff = f"{100 * (J / Jb - 1):+.3f} %" if J is not None and Jb else "-"
         rows.append("| " + " | ".join([
-            name, " / ".join(arcs[t] for t in d.get("throttle", ())) or "-",
+            name, " / ".join(ARC_NAMES[t] for t in d.get("throttle", ())) or "-",
             ", ".join(f"{v / 1e3:.0f}" for v in r.get("switches_m", [])) or "-", _fmt(J), _fmt(Jb), diff,
             f"{r.get('phase')} / {base.get('phase')}", "optimal" if r.get("optimal") else f"status {r['status']}",
             f"{d.get('time_s', float('nan')):.1f} s, eps to {d.get('eps_final', float('nan')):.2g}"

@@ -35,15 +35,17 @@ from scipy.special import expit
 from ..engine import solve_bvp
 from ..errors import InputError
 from .cruise_seed import augmented_seed_states, costate_seed
-from .cruise_tpbvp import CruiseOCP
+from .cruise_tpbvp import CruiseOCP, arc_nodes
 
 __all__ = ["RelaxedCruise", "relaxed_guess", "solve_relaxed", "arc_structure", "discover_arcs",
-           "probe_structure", "EPS_SCHEDULE"]
+           "probe_structure", "EPS_SCHEDULE", "ARC_NAMES"]
 
 #: eps path of the continuation, relative to max |Delta| along the seed
 EPS_SCHEDULE = (0.3, 0.1, 0.03, 0.01, 0.003)
 #: a throttle strictly inside (S_LOW, 1 - S_LOW) counts as intermediate
 S_LOW = 0.05
+#: names of the bang-bang arcs by throttle
+ARC_NAMES = {0.0: "coast", 1.0: "burn"}
 
 
 @dataclass(frozen=True)
@@ -92,6 +94,11 @@ class RelaxedCruise:
     def fun(self, x, Y, p):
         """Engine/scipy right-hand side ``fun(x, y, p)``."""
         return self.rhs(Y, p)
+
+
+def _intermediate_fraction(s) -> float:
+    """Fraction of the samples ``s`` of the throttle strictly inside (S_LOW, 1 - S_LOW)."""
+    return float(np.mean((s > S_LOW) & (s < 1.0 - S_LOW)))
 
 
 def _single_arc(ocp: CruiseOCP) -> CruiseOCP:
@@ -163,7 +170,7 @@ def solve_relaxed(ocp: CruiseOCP, bc_factory, x, y, p, eps_abs, *, tol: float = 
             break
         tt = np.linspace(0.0, 1.0, 2001)
         s = prob.controls(r.sol(tt), r.p)[0]
-        step["intermediate_fraction"] = float(np.mean((s > S_LOW) & (s < 1.0 - S_LOW)))
+        step["intermediate_fraction"] = _intermediate_fraction(s)
         steps.append(step)
         last = (prob, r)
         x, y, p = r.x, r.y, r.p
@@ -189,7 +196,7 @@ def arc_structure(prob: RelaxedCruise, sol, p, n_samples: int = 4001) -> dict:
     for _ in idx:
         throttle.append(1.0 - throttle[-1])
     return dict(throttle=tuple(throttle), switches_tau=sw, burn_fraction=float(np.mean(burn)),
-                intermediate_fraction=float(np.mean((s > S_LOW) & (s < 1.0 - S_LOW))), tau=tau, s=s, Delta=D)
+                intermediate_fraction=_intermediate_fraction(s), tau=tau, s=s, Delta=D)
 
 
 def _singular_candidate(fractions) -> bool:
@@ -224,7 +231,7 @@ def probe_structure(ocp: CruiseOCP, res, bc_factory, schedule=(0.1, 0.03, 0.01, 
     st = arc_structure(last[0], last[1].sol, last[1].p)
     fr = [s_["intermediate_fraction"] for s_ in steps if s_["success"]]
     singular = _singular_candidate(fr)
-    arcs = ", ".join({0.0: "coast", 1.0: "burn"}[t] for t in st["throttle"])
+    arcs = ", ".join(ARC_NAMES[t] for t in st["throttle"])
     msg = (f"the relaxed throttle there gives the arcs ({arcs}), intermediate on "
            f"{100 * fr[-1]:.0f} % of the range at eps = {schedule[len(fr) - 1]:g} max|Delta|")
     if singular:
@@ -283,14 +290,7 @@ def discover_arcs(ocp: CruiseOCP, seed, p_seed, bc_factory, *, terminal: str = "
     ns = len(st["switches_tau"])
     # the bang-bang guess: nodes_per_arc nodes in each arc from the relaxed dense output (the
     # relaxed solve refines its mesh around the steep throttle transitions; the polish needs none)
-    edges = np.concatenate([[0.0], st["switches_tau"], [1.0]])
-    x_bb = np.unique(np.concatenate([np.linspace(a, b, nodes_per_arc + 1)[:-1] for a, b in zip(edges[:-1], edges[1:])]
-                                    + [[1.0]]))
-    keep = np.ones(x_bb.size, bool)
-    for s_ in st["switches_tau"]:
-        keep &= np.abs(x_bb - s_) > 1e-9
-    keep[0] = keep[-1] = True
-    x_bb = x_bb[keep]
+    x_bb = arc_nodes(st["switches_tau"], nodes_per_arc)
     p_bb = np.concatenate([st["switches_tau"], np.asarray(r.p, float)])
     complete = steps[-1]["success"] and len(steps) == len(eps_abs)
     msg = (f"relaxed throttle continued to eps = {prob.eps:.3g} ({len(fr)} of {len(eps_abs)} steps): "

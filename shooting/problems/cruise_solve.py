@@ -35,10 +35,10 @@ from ..models.config import DEFAULT, ModelConfig
 from ..models.steady import optimal_altitude, steady_cruise_mass_varying
 from ..models.vehicle import heating_rate_W_cm2, load_factor
 from .cases import case_config
-from .cruise_seed import (SeedTrajectory, augmented_seed_states, costate_seed, fly_profile, harmonic_profile, rotate_to_burn,
-                          specific_energy)
+from .cruise_seed import (SeedTrajectory, augmented_seed_states, costate_seed, fly_profile, harmonic_profile,
+                          rotate_to_burn, specific_energy)
 from .cruise_relaxed import discover_arcs
-from .cruise_tpbvp import CruiseOCP, R_REF_M
+from .cruise_tpbvp import CruiseOCP, R_REF_M, arc_nodes
 from .paper import TABLE5
 
 __all__ = ["CruiseCase", "CASES", "CruiseResult", "MESSAGES", "prepare_seed", "solve_case", "polish", "ROUTES",
@@ -117,7 +117,8 @@ class CruiseResult(OptimizeResult):
                 "savings_pct", "savings_vs_seed_pct", "J_ss_kg_m", "steady", "periodicity_defect",
                 "engine_residual", "iterations", "nfev", "solve_time_s", "us1976_solve_time_s",
                 "r_f_m", "r_u_m", "r_d_m", "switches_m", "mean_mach", "nu", "energy", "checks", "route",
-                "continuation", "range_continuation", "r_f_second_order", "phase", "arc_discovery", "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
+                "continuation", "range_continuation", "r_f_second_order", "phase", "arc_discovery",
+                "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
                 "glide_alpha_law_deg", "parameterized",
                 "seed", "paper", "atmosphere", "us1976", "histories_max", "model"]
         out = {k: self[k] for k in keys if k in self}
@@ -428,6 +429,21 @@ def _engine_solve(ocp, bc, x, y, p, tol, max_iter, sinks, name, verbose, **optio
                      problem_info={"case": name, "throttle_arcs": list(ocp.throttle)}, **options)
 
 
+def _J_of(ocp: CruiseOCP, res) -> float:
+    """J (kg/m) of an engine result of ``ocp``: the cost accumulator z_J at tau = 1."""
+    return float(res.y[ocp.iJ, -1] * ocp.scales.J_kg_m)
+
+
+def _paper_refs(case: CruiseCase) -> dict:
+    """The paper's J_p, J_ss and savings of the case's parameterization (references)."""
+    return {k: TABLE5[case.seed_case][k] for k in ("J_p_kg_m", "J_ss_kg_m", "savings_pct")}
+
+
+def _range_mean_mach(tr) -> float:
+    """Range-mean Mach number of a parameterized trajectory (``Trajectory``: r_m, mach)."""
+    return float(np.trapezoid(tr.mach, tr.r_m) / (tr.r_m[-1] - tr.r_m[0]))
+
+
 def resampled_guess(res, ns: int, per_arc: int = 12):
     """Nodes and node states for the next solve of a continuation, from an engine result.
 
@@ -435,10 +451,7 @@ def resampled_guess(res, ns: int, per_arc: int = 12):
     them from ``p``), states from the result's dense output, so that the nodes the engine
     inserted for one step do not accumulate along the path.
     """
-    edges = np.concatenate([[0.0], np.asarray(res.p[:ns], float), [1.0]])
-    x = np.unique(np.concatenate([np.linspace(a, b, per_arc + 1)[:-1] for a, b in zip(edges[:-1], edges[1:])]
-                                 + [[1.0]]))
-    x, _ = _strip_switch_nodes(x, x[None], res.p, ns)
+    x = arc_nodes(res.p[:ns], per_arc)
     return x, np.asarray(res.sol(x), float)
 
 
@@ -638,7 +651,7 @@ def continuation_free_range(prev: "CruiseResult", tol: float = 1e-10, max_iter: 
             lstep /= 1.5
         Rn = range_transversality(on, r.y[:, 0], r.y[:, -1], r.p)
         steps.append(dict(r_f_m=float(r_f), success=True, iterations=int(r.niter),
-                          J_kg_m=float(r.y[on.iJ, -1] * on.scales.J_kg_m), transversality=Rn))
+                          J_kg_m=_J_of(on, r), transversality=Rn))
         if log:
             log(f"range continuation: r_f {r_f:.0f} m, dJ~/dln r_f {Rn:+.3e} ({r.niter} iterations)")
         x, y = resampled_guess(r, on.n_switch)
@@ -718,7 +731,7 @@ def r_f_second_order(ocp: CruiseOCP, res, phase: str, tol: float = 1e-10, rel: f
             out["sides"] = sides
             return out
         out[f"R_{key}"] = range_transversality(on, r.y[:, 0], r.y[:, -1], r.p)
-        out[f"J_{key}_kg_m"] = float(r.y[on.iJ, -1] * on.scales.J_kg_m)
+        out[f"J_{key}_kg_m"] = _J_of(on, r)
         sides.append((on, r))
     Rm, Rp = out["R_minus"], out["R_plus"]
     out["kind"] = "minimum" if Rm < 0 < Rp else "maximum" if Rm > 0 > Rp else "inconclusive"
@@ -743,14 +756,14 @@ def _ensure_minimum_in_range(ocp: CruiseOCP, res, phase: str, name: str, tol: fl
     best, tried = None, []
     for on, r in sides:
         prev = CruiseResult(ocp=on, phase=phase, engine=r, p=np.asarray(r.p, float), case=name,
-                            J_kg_m=float(r.y[on.iJ, -1] * on.scales.J_kg_m))
+                            J_kg_m=_J_of(on, r))
         o2, r2, steps, msg = continuation_free_range(prev, tol, max_iter, log=log, sinks=sinks)
         tried.append(dict(start_r_f_m=on.r_f_m, message=msg, steps=steps))
         if r2 is not None:
-            J2 = float(r2.y[o2.iJ, -1] * o2.scales.J_kg_m)
+            J2 = _J_of(o2, r2)
             if best is None or J2 < best[2]:
                 best = (o2, r2, J2)
-    chk["maximum_at"] = dict(r_f_m=chk["r_f_m"], J_kg_m=float(res.y[ocp.iJ, -1] * ocp.scales.J_kg_m))
+    chk["maximum_at"] = dict(r_f_m=chk["r_f_m"], J_kg_m=_J_of(ocp, res))
     chk["continuations"] = tried
     if best is None:
         chk["message"] = "; ".join(t["message"] for t in tried)
@@ -939,7 +952,7 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
                        continuation=[dict(mean_mach=a, success=b, iterations=c) for a, b, c in steps])
     out["seed_J_kg_m"] = seed.J_kg_m
     out["seed_periodicity_defect"] = float(defect0)
-    out["paper"] = {k: TABLE5[case.seed_case][k] for k in ("J_p_kg_m", "J_ss_kg_m", "savings_pct")}
+    out["paper"] = _paper_refs(case)
     out["seed"] = dict(params=sp, mean_mach=seed.mean_mach, costate_fit=fit, repaired=case.kind == "periodic")
     if disc is not None:
         out["arc_discovery"] = _discovery_summary(disc)
@@ -976,7 +989,7 @@ def _failed_discovery(name, case, cfg, sp, seed, defect0, t_seed, disc, t_solve)
                        seed_time_s=t_seed, solve_time_s=t_solve, iterations=sum(s["iterations"] for s in steps),
                        nfev=0, atmosphere="smooth", model=cfg.as_dict(), seed_J_kg_m=seed.J_kg_m,
                        seed_periodicity_defect=float(defect0), continuation=[],
-                       paper={k: TABLE5[case.seed_case][k] for k in ("J_p_kg_m", "J_ss_kg_m", "savings_pct")},
+                       paper=_paper_refs(case),
                        seed=dict(params=sp, mean_mach=seed.mean_mach, repaired=True),
                        arc_discovery=_discovery_summary(disc))
     out.update(status=2, success=False, optimal=False, message=MESSAGES[2].format(detail=disc["message"]))
@@ -1002,7 +1015,7 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
     case = CASES[res["case"]]
     d = parameterized_optimum(case.seed_case, mode, None if base == DEFAULT else case_config(case.seed_case, base))
     tr = d["trajectory"]
-    M_p = float(np.trapezoid(tr.mach, tr.r_m) / (tr.r_m[-1] - tr.r_m[0]))
+    M_p = _range_mean_mach(tr)
     J_p = float(d["summary"]["J_kg_m"])
     out = dict(mode=mode, source=d["source"], params=d["params"], J_kg_m=J_p, mean_mach=M_p,
                r_f_m=float(d["params"]["r_f_m"]))
@@ -1027,21 +1040,21 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
     if not r.success:
         out.update(success=False, message=r.message)
         return out
-    out["J_exact_smooth_kg_m"] = float(r.y[o.iJ, -1] * o.scales.J_kg_m)
+    out["J_exact_smooth_kg_m"] = _J_of(o, r)
     traj = integrate_solution(o, r.y[:, 0], np.asarray(r.p, float))
     if traj["success"]:
         chk = necessary_conditions(o, histories(o, traj, np.asarray(r.p, float)))
         chk["closure_defect"] = _defect(o, r.y[:, 0], traj["y_end"], "periodic")
         out["checks"] = chk
         out["optimal"] = bool(chk["passed"] and chk["closure_defect"] < 1e-9)
-    out["smooth"] = _compare_in_smooth_model(case, base, mode, o, r, res["phase"], tol, max_iter)
+    out["smooth"] = _compare_in_smooth_model(case, base, mode, o, r, res["phase"], tol, max_iter, d["params"])
     o76 = dataclasses.replace(o, cfg=o.cfg.replace(atmosphere="us1976"))
     xx, yy = resampled_guess(r, o.n_switch)
     r76 = _engine_solve(o76, periodic_bc(o76, res["phase"]), xx, yy, r.p, max(tol, US1976_TOL), 10, None,
                         res["case"] + " (us1976, parameterized level)", 0, **US1976_OPTIONS)
     out["success"] = bool(r76.success)
     if r76.success:
-        J76 = float(r76.y[o.iJ, -1] * o.scales.J_kg_m)
+        J76 = _J_of(o, r76)
         out.update(J_exact_us1976_kg_m=J76, savings_vs_parameterized_pct=100.0 * (1.0 - J76 / J_p),
                    not_worse=bool(J76 <= J_p * (1.0 + 1e-9)), r_f_exact_m=float(o76.r_f(r76.p)))
     else:
@@ -1049,9 +1062,10 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
     return out
 
 
-def _compare_in_smooth_model(case, base, mode, o, r, phase, tol, max_iter) -> dict:
+def _compare_in_smooth_model(case, base, mode, o, r, phase, tol, max_iter, params76) -> dict:
     """The parameterized optimum re-optimized in the smooth atmosphere (the TPBVP's model) and the
-    exact solution continued to its energy level: both J in one model, at one energy level and r_f."""
+    exact solution continued to its energy level: both J in one model, at one energy level and r_f.
+    ``params76``: the parameterized optimum under the 1976 standard (the retry's start)."""
     from .param_opt import optimize
     from .parameterized import parameterized_optimum, trajectory
 
@@ -1059,21 +1073,20 @@ def _compare_in_smooth_model(case, base, mode, o, r, phase, tol, max_iter) -> di
     d = parameterized_optimum(case.seed_case, mode, cfg_s)
     params, opt = d["params"], d["result"]
     if opt is not None and not opt.success:  # from the published set; retry from the US 1976 optimum
-        d76 = parameterized_optimum(case.seed_case, mode, None if base == DEFAULT else case_config(case.seed_case, base))
-        opt = optimize(case.seed_case, d76["params"], cfg_s, fixed=("M0",) if mode == "fixed_M0" else ())
+        opt = optimize(case.seed_case, params76, cfg_s, fixed=("M0",) if mode == "fixed_M0" else ())
         params = dict(opt.params)
     if opt is not None and not opt.success:
         return dict(success=False, message=f"the parameterized optimization in the smooth atmosphere failed: "
                                            f"{opt.message}")
     tr = trajectory(params, case.seed_case, cfg_s)
-    M_s = float(np.trapezoid(tr.mach, tr.r_m) / (tr.r_m[-1] - tr.r_m[0]))
+    M_s = _range_mean_mach(tr)
     J_s = float(tr.summary["J_kg_m"])
     out = dict(J_parameterized_kg_m=J_s, mean_mach=M_s, params=params)
     x, y = resampled_guess(r, o.n_switch)
     o2, r2, _ = continuation_mean_mach(o, phase, x, y, np.asarray(r.p, float), M_s, tol, max_iter)
     out["success"] = bool(r2.success)
     if r2.success:
-        J = float(r2.y[o2.iJ, -1] * o2.scales.J_kg_m)
+        J = _J_of(o2, r2)
         out.update(J_exact_kg_m=J, savings_vs_parameterized_pct=100.0 * (1.0 - J / J_s),
                    not_worse=bool(J <= J_s * (1.0 + 1e-9)))
     else:
@@ -1105,7 +1118,7 @@ def polish(name: str, restart: dict, base: ModelConfig = DEFAULT, *, tol: float 
                        nfev=int(res.nfev), engine_residual=float(res.residual_norm), atmosphere="smooth",
                        model=cfg.as_dict(), phase=restart["phase"], route="restart", continuation=[],
                        seed_J_kg_m=seed.J_kg_m, seed_periodicity_defect=float(defect0),
-                       paper={k: TABLE5[case.seed_case][k] for k in ("J_p_kg_m", "J_ss_kg_m", "savings_pct")},
+                       paper=_paper_refs(case),
                        seed=dict(params=sp, mean_mach=seed.mean_mach, repaired=True))
     if not res.success:
         out.update(status=2, success=False, optimal=False, message=MESSAGES[2].format(detail=res.message))
@@ -1135,7 +1148,7 @@ def _glide_result(name, case, cfg, sp, seed, defect0, t_seed, sinks):
                        seed_time_s=t_seed, solve_time_s=time.perf_counter() - t0, iterations=g["iterations"],
                        nfev=0, atmosphere="smooth", model=cfg.as_dict(), seed_J_kg_m=seed.J_kg_m,
                        seed_periodicity_defect=float(defect0), continuation=[],
-                       paper={k: TABLE5[case.seed_case][k] for k in ("J_p_kg_m", "J_ss_kg_m", "savings_pct")})
+                       paper=_paper_refs(case))
     se = _seed_energy(seed, cfg)
     out["seed"] = dict(params=sp, mean_mach=seed.mean_mach, repaired=False, energy=se,
                        ke_pe_end_over_start=float(ke_pe_ratio(seed.h[-1], seed.V[-1], cfg) / ratio0))
@@ -1256,7 +1269,7 @@ def _us1976(out, ocp, bc_smooth, res, p, case, tol, max_iter, sinks, name, verbo
                 seed_periodicity_defect=float(abs(seed76.mach[-1] - seed76.mach[0])))
     if r76.success:
         p76 = np.asarray(r76.p, float)
-        info.update(J_kg_m=float(r76.y[ocp.iJ, -1] * ocp.scales.J_kg_m),
+        info.update(J_kg_m=_J_of(ocp, r76),
                     switches_m=(ocp76.switches(p76) * ocp76.r_f(p76)).tolist())
         out["J_us1976_kg_m"] = info["J_kg_m"]
     out["us1976"] = info

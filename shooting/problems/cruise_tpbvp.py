@@ -37,11 +37,20 @@ from ..models.dynamics import ALPHA_MAX_DEG, ALPHA_MIN_DEG, rates_V, flight_poin
 from ..models.vehicle import cl_alpha_per_deg, induced_drag_factor, lift_coefficient
 from ..models.vehicle import thrust_coefficient_max, thrust_coefficient_max_dalpha
 
-__all__ = ["Scales", "CruiseOCP", "R_REF_M", "CS_STEP"]
+__all__ = ["Scales", "CruiseOCP", "R_REF_M", "CS_STEP", "arc_nodes"]
 
 R_REF_M = 1.0e6  #: scale of a free final range in ``p``
 CS_STEP = 1e-30  #: complex-step size (scaled variables are O(1))
 _D2R = np.pi / 180.0
+
+
+def arc_nodes(switches, per_arc: int) -> np.ndarray:
+    """Nodes in tau: ``per_arc`` evenly spaced in each arc between the switching points
+    ``switches`` (increasing, in (0, 1)), the switching points themselves excluded (the engine
+    places them from ``p``), 0 and 1 included."""
+    edges = np.concatenate([[0.0], np.asarray(switches, float), [1.0]])
+    parts = [np.linspace(a, b, per_arc + 1)[:-1] for a, b in zip(edges[:-1], edges[1:])]
+    return np.concatenate([parts[0]] + [q[1:] for q in parts[1:]] + [[1.0]])
 
 
 @dataclass(frozen=True)

@@ -110,10 +110,12 @@ def test_p2_not_worse_than_the_parameterized_optimum_in_one_model():
     there, the exact solution continued to its mean Mach: the optimum cannot lose."""
     from shooting.models.config import DEFAULT
     from shooting.problems.cruise_solve import CASES, _compare_in_smooth_model
+    from shooting.problems.parameterized import parameterized_optimum
 
     fixed = polish("periodic-P2", STORED["periodic-P2"]["restart"], seed_cache=_SEEDS)
+    params76 = parameterized_optimum("P2", "fixed_M0")["params"]
     d = _compare_in_smooth_model(CASES["periodic-P2"], DEFAULT, "fixed_M0", fixed.ocp, fixed.engine, "switch",
-                                 1e-10, 30)
+                                 1e-10, 30, params76)
     assert d["success"], d.get("message")
     assert d["mean_mach"] > fixed.mean_mach + 0.2  # the parameterized optimum flies faster than the seed
     assert d["not_worse"] and d["J_exact_kg_m"] < d["J_parameterized_kg_m"]
