@@ -10,7 +10,7 @@ A file holds one or more solves (*runs*); :class:`Recording` forwards
 A truncated MCAP file (a killed writer) is read up to its last complete chunk;
 ``Recording.complete`` is then False and ``Recording.warning`` says what was lost.
 Files that are missing, empty or not telemetry raise
-:class:`shooting.errors.InputError` naming the file.
+:class:`logging_tools.errors.LogFileError` naming the file.
 """
 from __future__ import annotations
 
@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from . import encoding
+from .errors import LogFileError
 from .schemas import TOPICS
 
 __all__ = ["load", "load_mcap", "load_rrd", "Recording", "Run", "iterations_table", "named_states",
@@ -32,12 +33,6 @@ __all__ = ["load", "load_mcap", "load_rrd", "Recording", "Run", "iterations_tabl
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 RRD_MAGIC = b"RRF2"  # rerun's file header (RRF2 since 0.2x)
-
-
-def _input_error(path, problem, allowed=None):
-    from shooting.errors import InputError
-
-    return InputError(str(path), problem, allowed)
 
 
 def named_states(states: dict | None, names: list[str]) -> dict | None:
@@ -178,12 +173,12 @@ def load(path) -> Recording:
         with open(p, "rb") as f:
             head = f.read(8)
     except OSError as exc:
-        raise _input_error(p, f"cannot read: {exc.strerror or exc}", "an existing .mcap or .rrd file") from None
+        raise LogFileError(p, f"cannot read: {exc.strerror or exc}", "an existing .mcap or .rrd file") from None
     if head.startswith(MCAP_MAGIC[:6]):
         return load_mcap(p)
     if head.startswith(RRD_MAGIC[:3]):
         return load_rrd(p)
-    raise _input_error(p, "not an MCAP or rerun file (unknown leading bytes)" if head else "empty file",
+    raise LogFileError(p, "not an MCAP or rerun file (unknown leading bytes)" if head else "empty file",
                        "a .mcap or .rrd file written by logging_tools")
 
 
@@ -220,9 +215,9 @@ def load_mcap(path) -> Recording:
     try:
         data = p.read_bytes()
     except OSError as exc:
-        raise _input_error(p, f"cannot read: {exc.strerror or exc}", "an existing .mcap file") from None
+        raise LogFileError(p, f"cannot read: {exc.strerror or exc}", "an existing .mcap file") from None
     if not data.startswith(MCAP_MAGIC):
-        raise _input_error(p, "not an MCAP file (bad magic)", "a .mcap file written by logging_tools")
+        raise LogFileError(p, "not an MCAP file (bad magic)", "a .mcap file written by logging_tools")
     good, cut_opcode, n_chunks = _complete_prefix(data)
     channels: dict[int, str] = {}
     metadata: dict[str, Any] = {}
@@ -245,13 +240,13 @@ def load_mcap(path) -> Recording:
         pass
     except Exception as exc:  # noqa: BLE001 - CRC, zstd, struct, JSON errors: all mean corrupt
         if not footer:  # (after the footer only the closing magic can be missing)
-            raise _input_error(p, f"corrupt MCAP file: {exc}", "a .mcap file written by logging_tools") from None
+            raise LogFileError(p, f"corrupt MCAP file: {exc}", "a .mcap file written by logging_tools") from None
     if not channels and not runs:
-        raise _input_error(p, "no telemetry channels (truncated before the first chunk, or not a "
+        raise LogFileError(p, "no telemetry channels (truncated before the first chunk, or not a "
                               "logging_tools file)", "a .mcap file written by logging_tools")
     unknown = set(channels.values()) - set(TOPICS)
     if unknown and not runs:
-        raise _input_error(p, f"not a logging_tools file (topics {sorted(unknown)})",
+        raise LogFileError(p, f"not a logging_tools file (topics {sorted(unknown)})",
                            "a .mcap file written by logging_tools")
     out = _recording(p, "mcap", runs, metadata)
     if not footer:
@@ -333,13 +328,13 @@ def load_rrd(path) -> Recording:
 
     p = Path(os.fspath(path))
     if not p.is_file():
-        raise _input_error(p, "no such file", "an existing .rrd file")
+        raise LogFileError(p, "no such file", "an existing .rrd file")
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             chunks = RrdReader(p).stream().to_chunks()
     except Exception as exc:  # noqa: BLE001 - the reader raises several binding-level types
-        raise _input_error(p, f"unreadable rerun file: {exc}".splitlines()[0],
+        raise LogFileError(p, f"unreadable rerun file: {exc}".splitlines()[0],
                            "a .rrd file written by logging_tools") from None
     footer = not any("footer" in str(w.message).lower() for w in caught)
     runs: dict[int, Run] = {}
@@ -377,7 +372,7 @@ def load_rrd(path) -> Recording:
         else:
             _add_message(runs, topic, payload)
     if not runs:
-        raise _input_error(p, "no solver records (not written by logging_tools?)",
+        raise LogFileError(p, "no solver records (not written by logging_tools?)",
                            "a .rrd file written by logging_tools")
     first = runs[min(runs)].config
     metadata["package"] = {k: first.get(k) for k in ("package", "version", "git_revision", "git_dirty")}

@@ -30,6 +30,8 @@ import copy
 import json
 from typing import Any
 
+from .errors import SchemaError
+
 __all__ = ["SCHEMAS", "TOPICS", "LOG_LEVELS", "schema_bytes", "validate", "SchemaError"]
 
 _DEFS = {
@@ -193,10 +195,6 @@ LOG_LEVELS = {"debug": 1, "info": 2, "warning": 3, "warn": 3, "error": 4, "criti
 def schema_bytes(name: str) -> bytes:
     """The schema ``name`` as the UTF-8 JSON bytes stored in the MCAP Schema record."""
     return json.dumps(SCHEMAS[name], separators=(",", ":")).encode()
-
-
-class SchemaError(ValueError):
-    """A JSON value does not match its schema; the message gives the JSON path."""
 
 
 _TYPES = {

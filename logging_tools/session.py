@@ -26,6 +26,7 @@ from typing import Iterator, Sequence
 
 from . import _signals
 from .base import NullSink, Sink, Tee
+from .errors import LogFileError
 
 __all__ = ["open_sinks", "add_log_arguments", "default_log_paths", "LogTee", "DEFAULT_LOG_DIR"]
 
@@ -91,8 +92,6 @@ def _path(value) -> Path | None:
 
 
 def _make(kind: str, path: Path, name: str, **kw):
-    from shooting.errors import InputError
-
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         if kind == "mcap":
@@ -103,7 +102,7 @@ def _make(kind: str, path: Path, name: str, **kw):
 
         return RerunSink(path, name=name, close_on_finish=False, **kw)
     except OSError as exc:
-        raise InputError(f"--{kind}", f"cannot write {path}: {exc.strerror or exc}",
+        raise LogFileError(f"--{kind}", f"cannot write {path}: {exc.strerror or exc}",
                          "a path in a writable directory") from None
 
 
@@ -150,7 +149,7 @@ def open_sinks(mcap=None, rrd=None, name: str = "solve", extra_sinks: Sequence[S
 
     Raises
     ------
-    shooting.errors.InputError
+    logging_tools.errors.LogFileError
         A file cannot be created (field ``--mcap`` or ``--rrd``).
     """
     files = {k: p for k, p in (("mcap", _path(mcap)), ("rrd", _path(rrd))) if p is not None}

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from shooting.problems import cruise_solve as cs
+from shooting.problems import cruise as cs
 
 
 def _best(f, repeat):

@@ -5,7 +5,8 @@ The accuracy of a solve is its error against the exact answer (period or
 eigenvalue, or the max-norm error of the dense solution); for scipy the
 loosest ``tol`` of a sweep that reaches the accuracy of ours is timed (if none
 does, its most accurate one).  Times are the best of ``--repeat`` runs,
-interleaved.  Writes ``runs/out/bench_engine.json``.
+interleaved.  Writes ``runs/out/bench_engine.json``.  The problems are the engine's
+test problems, ``tests/engine/engine_problems.py``.
 
 Usage: ``python runs/bench_engine.py [--repeat 7] [--quick]``
 """
@@ -18,6 +19,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small dense algebra: threa
 import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -25,8 +27,10 @@ import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 from scipy.integrate import solve_bvp as scipy_solve_bvp  # noqa: E402
 
-from shooting.engine import examples as ex  # noqa: E402
 from shooting.engine import solve_bvp  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "engine"))  # the test problems
+import engine_problems as ex  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "out" / "bench_engine.json"
 SCIPY_TOLS = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]

@@ -1,7 +1,7 @@
 """Telemetry overhead: the same solves with sinks off and on, side by side in one run.
 
 Representative solve: the exact cruise TPBVP ``periodic-P1``
-(``shooting.problems.cruise_solve.solve_case``, smooth atmosphere only, seed
+(``shooting.problems.cruise.solve_case``, smooth atmosphere only, seed
 cached), through ``shooting.engine.solve_bvp``.  A fast stand-in is timed too:
 ``solve_bvp`` on states (h, V, gamma, m) of the flight model against range with
 constant alpha and throttle as parameters (300 km, 30 nodes; a few ms per
@@ -50,7 +50,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from logging_tools import encoding, open_sinks  # noqa: E402
-from shooting.engine import solve_bvp  # noqa: E402
+from shooting.engine import Telemetry, solve_bvp  # noqa: E402
 from shooting.models import DEFAULT, eom_range_V, trim  # noqa: E402
 
 NAMES = ["h_m", "V_m_s", "gamma_rad", "m_kg"]
@@ -100,8 +100,9 @@ def standin_problem(h0=30e3, mach=8.0, R=300e3, m=30, perturb=0.05):
     p = np.array([float(tr.alpha_deg), float(tr.throttle)]) * (1.0 + perturb)
 
     def solve(sink, trajectory=False):
-        res = solve_bvp(fun, bc, x, y, p, sinks=sink, trajectory=trajectory, state_names=NAMES,
-                        x_name="range_m", name="cruise_standin", max_iter=50)
+        telemetry = Telemetry(sinks=sink, trajectory=trajectory, state_names=NAMES, x_name="range_m",
+                              name="cruise_standin")
+        res = solve_bvp(fun, bc, x, y, p, telemetry=telemetry, max_iter=50)
         return int(res.nfev), int(res.status)
 
     return solve
@@ -109,7 +110,7 @@ def standin_problem(h0=30e3, mach=8.0, R=300e3, m=30, perturb=0.05):
 
 def cruise_problem(case="periodic-P1"):
     """``solve(sink, trajectory) -> nfev`` for an exact cruise case (seed prepared once)."""
-    from shooting.problems.cruise_solve import solve_case
+    from shooting.problems.cruise import solve_case
 
     cache: dict = {}
 

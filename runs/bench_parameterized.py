@@ -28,8 +28,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from shooting.problems import param_opt, parameterized as pz  # noqa: E402
-from shooting.commands.table5 import table5_results  # noqa: E402
+from shooting.problems import parameterized as pz  # noqa: E402
+from shooting.problems.parameterized.problem import Problem  # noqa: E402
+from shooting.study.table5 import table5_results  # noqa: E402
 
 
 def _time(fn, repeat=5):
@@ -88,7 +89,7 @@ def main(argv=None):
     # one batched gradient (P4, 7 variables)
     rep = pz.repair("P4", pz.published_params("P4"))["params"]
     env = pz.envelope_for("P4", rep)
-    pb = param_opt._Problem("P4", rep, pz.FREE["P4"], env, None, {}, 1e-5)
+    pb = Problem("P4", rep, pz.FREE["P4"], env, None, {}, 1e-5)
     x = pb.x_of(pz.as_params(rep)[0])
 
     def grad():

@@ -2,7 +2,7 @@
 
 Usage: python runs/solve_damped.py [--out DIR]
 Writes <DIR>/exact/damped-P5.{json,png} and <DIR>/logs/solve-damped-P5.{mcap,rrd}; prints J beside
-the energy change and the energy-corrected fuel (MODEL.md item 4).
+the energy change and the energy-corrected fuel (docs/model.md, "P5 is degenerate").
 """
 import argparse
 import os
@@ -10,8 +10,8 @@ import sys
 
 from logging_tools import open_sinks
 
-from shooting.commands.solve import format_result, write_outputs
-from shooting.problems.cruise_solve import solve_case
+from shooting.problems.cruise import solve_case
+from shooting.study.exact import format_result, write_outputs
 
 
 def main(argv=None):

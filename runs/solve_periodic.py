@@ -10,8 +10,8 @@ import sys
 
 from logging_tools import open_sinks
 
-from shooting.commands.solve import format_report, format_result, write_outputs
-from shooting.problems.cruise_solve import CASES, solve_case
+from shooting.problems.cruise import CASES, solve_case
+from shooting.study.exact import format_report, format_result, write_outputs
 
 PERIODIC = [c for c in CASES if c.startswith("periodic")]
 

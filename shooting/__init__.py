@@ -1,12 +1,15 @@
 """shooting: a multiple-shooting TPBVP solver with telemetry, and the hypersonic
 periodic-cruise study it was built to reproduce.
 
-Subpackages
------------
-shooting.models    vehicle and flight model (atmosphere, aerodynamics, scramjet, dynamics, trim)
-shooting.problems  clients of the model: parameterized optima P1-P5, spring-mass-damper, cruise TPBVP
+Subpackages, in import order (each imports only those below it)
+---------------------------------------------------------------
+shooting.commands  the CLI ``shooting ...``: argument parsing and printing
+shooting.study     the pipelines: the paper's tables, the exact stage, ``reproduce``
+shooting.problems  the problems: cruise TPBVP, parameterized optima P1-P5, spring-mass-damper
 shooting.engine    the generic multiple-shooting engine, ``solve_bvp``
-logging_tools      telemetry sinks (MCAP, rerun) and replay (a sibling top-level package)
+shooting.models    vehicle and flight model (atmosphere, aerodynamics, scramjet, dynamics, trim)
+logging_tools      telemetry sinks (MCAP, rerun) and replay, implementing the sink protocol of
+                   ``shooting.engine.sinks`` (a sibling top-level package)
 """
 from __future__ import annotations
 

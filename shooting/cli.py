@@ -2,14 +2,17 @@
 
 Each command lives in ``shooting/commands/<name>.py`` and provides
 ``register(subparsers)``, which adds its parser and sets ``func`` to a callable
-``func(args) -> int``.  Errors of user input raise :class:`~shooting.errors.InputError`
-and are printed as one line with exit code 2.
+``func(args) -> int``.  Errors of user input (:class:`~shooting.errors.InputError`) and
+telemetry files that cannot be written or read (:class:`~logging_tools.errors.LogFileError`)
+are printed as one line with exit code 2, without a traceback.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import sys
+
+from logging_tools.errors import LogFileError
 
 from .errors import InputError
 
@@ -46,7 +49,7 @@ def main(argv=None) -> int:
         sp.error(f"unrecognized arguments: {' '.join(extra)} (allowed options: {' '.join(opts)})")
     try:
         rc = args.func(args)
-    except InputError as exc:
+    except (InputError, LogFileError) as exc:
         print(f"shooting {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. piped into `head`

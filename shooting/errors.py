@@ -8,7 +8,8 @@ class InputError(ValueError):
     """Invalid user input.
 
     The message is one line of the form ``"<field>: <problem> (allowed: <range>)"``;
-    the CLI prints it as ``shooting: error: <message>`` and exits with code 2.
+    the CLI prints it as ``shooting <command>: error: <message>`` and exits with code 2
+    (as it does the telemetry package's ``logging_tools.errors.LogFileError``).
     """
 
     def __init__(self, field: str, problem: str, allowed: str | None = None):

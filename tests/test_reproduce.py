@@ -2,7 +2,7 @@
 import json
 import os
 
-from shooting import reproduce as rep
+from shooting.study import reproduce as rep
 
 
 def test_reproduce_steady_stage(tmp_path):

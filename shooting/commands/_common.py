@@ -1,14 +1,11 @@
-"""Shared CLI pieces: model-option flags, JSON output, table printing."""
+"""Shared CLI pieces: model-option flags, JSON output, table printing (:mod:`shooting.study.output`)."""
 from __future__ import annotations
 
 import argparse
-import json
-import math
-
-import numpy as np
 
 from ..errors import InputError
 from ..models.config import DEFAULT, ModelConfig
+from ..study.output import dumps, format_table
 
 __all__ = ["add_model_arguments", "model_from_args", "number", "dumps", "print_json", "format_table"]
 
@@ -36,8 +33,8 @@ _MODEL_FLAGS = {"isp": "isp_s", "gravity": "gravity", "R0": "R0_m", "speed_of_so
 
 
 def add_model_arguments(p):
-    """Add the model options of MODEL.md as flags (defaults from :class:`ModelConfig`)."""
-    g = p.add_argument_group("model options (MODEL.md)")
+    """Add the model options of docs/model.md ("Defaults") as flags (defaults from :class:`ModelConfig`)."""
+    g = p.add_argument_group("model options (docs/model.md, 'Defaults')")
     g.add_argument("--isp", type=number("(0, 100000] s"), metavar="S", help=f"specific impulse, s (default {DEFAULT.isp_s:g})")
     g.add_argument("--gravity", choices=["inverse-square", "constant"], help="gravity law in the EOM")
     g.add_argument("--R0", type=number("[100000, 1e+09] m"), metavar="M", help=f"Earth radius, m (default {DEFAULT.R0_m:g})")
@@ -67,37 +64,5 @@ def model_from_args(args, base: ModelConfig = DEFAULT) -> ModelConfig:
         raise InputError(f"--{flag.replace('_', '-')} ({exc.field})", exc.problem, exc.allowed) from None
 
 
-def _clean(o):
-    if isinstance(o, dict):
-        return {str(k): _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return _clean(o.tolist())
-    if isinstance(o, (np.bool_,)):
-        return bool(o)
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, (float, np.floating)):
-        f = float(o)
-        return f if math.isfinite(f) else None
-    return o
-
-
-def dumps(obj, **kw) -> str:
-    """JSON text of ``obj`` (numpy converted; NaN/inf become null)."""
-    return json.dumps(_clean(obj), **kw)
-
-
 def print_json(obj):
     print(dumps(obj, indent=2))
-
-
-def format_table(rows, headers) -> str:
-    """A plain-text table; ``rows`` is a list of sequences of already formatted strings."""
-    cols = [headers] + [list(map(str, r)) for r in rows]
-    w = [max(len(c[i]) for c in cols) for i in range(len(headers))]
-    line = lambda r: "  ".join(s.rjust(w[i]) if i else s.ljust(w[i]) for i, s in enumerate(r))
-    out = [line(headers), "  ".join("-" * x for x in w)]
-    out += [line(r) for r in cols[1:]]
-    return "\n".join(out)

@@ -1,15 +1,14 @@
-"""`shooting reproduce`: the whole reproduction with logs and a Markdown report."""
+"""`shooting reproduce`: the whole reproduction with logs and a Markdown report (:mod:`shooting.study.reproduce`)."""
 from __future__ import annotations
 
 import os
 import sys
 
+from ..study.reproduce import STAGES, reproduce
 from ._common import add_model_arguments, model_from_args
 
 
 def register(sub):
-    from ..reproduce import STAGES
-
     p = sub.add_parser("reproduce", help="run the paper's reproduction end to end (report + logs)",
                        description="Steady-state references, Table 2, Table 5 and the exact TPBVP "
                                    "solutions, with MCAP/rerun logs and report.md under --out.")
@@ -21,8 +20,6 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ..reproduce import reproduce
-
     s = reproduce(args.out, args.stages, model_from_args(args), progress=sys.stderr)
     print(f"report: {os.path.join(args.out, 'report.md')}")
     for name, st in s["stages"].items():

@@ -1,30 +1,25 @@
-"""`shooting solve`: the exact periodic and damped cruise TPBVPs (issue 6).
+"""`shooting solve`: the exact periodic and damped cruise TPBVPs by multiple shooting.
 
 ``shooting solve --case periodic-P1|periodic-P2|periodic-P3|periodic-P4|damped-P5 [--mcap FILE]
 [--rrd FILE] [--json]`` solves one case by multiple shooting from its parameterized seed (or by
-continuation from the previous case, see :data:`shooting.problems.cruise_solve.ROUTES`) and
-prints its J beside the seed, the steady cruise at the same mean Mach and the paper.
-:func:`solve_all` / :func:`format_report` are the ``exact`` stage of ``shooting reproduce``.
+continuation from the previous case, see :data:`shooting.problems.cruise.ROUTES`) and prints its
+J beside the seed, the steady cruise at the same mean Mach and the paper.  Argument parsing and
+printing only: the solve is :func:`shooting.problems.cruise.solve_case`, the table and files
+:mod:`shooting.study.exact`.
 """
 from __future__ import annotations
 
-import json
-import os
 import sys
-from contextlib import nullcontext
-
-import numpy as np
 
 from logging_tools import add_log_arguments, open_sinks
 
-from ..problems.cruise_relaxed import ARC_NAMES
-from ..problems.cruise_solve import CASES, ROUTES, solve_case, solve_free_range
-from ..problems.paper import CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT
-from ._common import add_model_arguments, dumps, format_table, model_from_args
+from ..problems.cruise import CASES, ROUTES, solve_case
+from ..study.exact import format_result, write_outputs
+from ._common import add_model_arguments, dumps, model_from_args
 
-__all__ = ["register", "run", "solve_all", "solve_extras", "format_report", "format_extras", "format_result",
-           "write_outputs"]
+__all__ = ["register", "run", "JSON_KEYS"]
 
+#: keys every ``shooting solve --json`` object has
 JSON_KEYS = ("status", "success", "periodicity_defect", "J_kg_m", "seed_J_kg_m", "energy_corrected_J_kg_m",
              "savings_pct", "iterations")
 
@@ -52,117 +47,6 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def _fmt(v, f="{:.7f}"):
-    return "-" if v is None else f.format(v)
-
-
-def format_result(res) -> str:
-    """A readable summary table of one :class:`~shooting.problems.cruise_solve.CruiseResult`."""
-    rows = [["status", f"{res['status']} ({'optimal' if res.get('optimal') else 'not an optimum'})"]]
-    pp = res["paper"]
-    paper = ["paper: J_p, J_ss kg/m, savings %", f"{pp['J_p_kg_m']}, {pp['J_ss_kg_m']}, {pp['savings_pct']} (reference)"]
-    if res.get("status") == 4:
-        rows += [["J (zero-fuel glide), kg/m", _fmt(res["J_kg_m"])],
-                 ["energy-corrected J (glide), kg/m", _fmt(res["energy_corrected_J_kg_m"])],
-                 ["J seed (P5 set, own end state), kg/m", _fmt(res["seed_J_kg_m"])],
-                 ["energy-corrected J of the seed, kg/m", _fmt(res["seed"]["energy"]["energy_corrected_J_kg_m"])],
-                 ["J steady (same mean Mach, mass-varying), kg/m", _fmt(res.get("J_ss_kg_m"))],
-                 ["energy-corrected savings vs steady: glide / seed, %",
-                  f"{_fmt(res.get('energy_corrected_savings_pct'), '{:.2f}')} / "
-                  f"{_fmt(res.get('seed_energy_corrected_savings_pct'), '{:.2f}')}"],
-                 ["energy change e(r_f)/e(0) - 1", f"{res['energy']['relative_change']:.4f}"],
-                 paper,
-                 ["terminal defect", f"{res['periodicity_defect']:.2e}"]]
-    elif "J_kg_m" in res:
-        c = res["checks"]
-        rows += [["J exact (smooth atmosphere), kg/m", _fmt(res["J_kg_m"])],
-                 ["J exact (US 1976), kg/m", _fmt(res.get("J_us1976_kg_m"))],
-                 ["J seed (parameterized, repaired), kg/m", _fmt(res["seed_J_kg_m"])],
-                 ["J steady at the same mean Mach, kg/m", _fmt(res.get("J_ss_kg_m"))],
-                 ["energy-corrected J, kg/m", _fmt(res["energy_corrected_J_kg_m"])],
-                 ["savings vs steady / vs seed, %",
-                  f"{_fmt(res.get('savings_pct'), '{:.3f}')} / {_fmt(res['savings_vs_seed_pct'], '{:.3f}')}"],
-                 paper,
-                 ["mean Mach, r_f m", f"{res['mean_mach']:.4f}, {res['r_f_m']:.0f}"],
-                 ["switching points, m", ", ".join(f"{s:.0f}" for s in res["switches_m"])],
-                 ["periodicity / terminal defect", f"{res['periodicity_defect']:.2e}"],
-                 ["max |dH/dalpha|/H_aa deg, H variation",
-                  f"{c['dH_dalpha_max_deg']:.1e}, {c['hamiltonian_relative_variation']:.1e}"],
-                 ["switching-function sign", "ok" if c["switching_sign_ok"] else
-                  f"WRONG on {100 * c['switching_wrong_sign_fraction']:.1f} % of the samples"],
-                 ["energy change e(r_f) - e(0), J/kg", f"{-res['energy']['delta_e_J_kg']:.4g}"],
-                 ["max heating W/cm^2, max load factor",
-                  f"{res['histories_max']['heating_W_cm2']:.0f}, {res['histories_max']['load_factor']:.2f}"]]
-    pz = res.get("parameterized")
-    if pz:
-        rows.append(["parameterized optimum (issue 3, US 1976): J, mean Mach",
-                     f"{pz['J_kg_m']:.7f}, {pz['mean_mach']:.4f}"])
-        if "J_exact_smooth_kg_m" in pz:
-            rows.append(["exact at that energy level (smooth), kg/m", f"{pz['J_exact_smooth_kg_m']:.7f}"])
-        if "J_exact_us1976_kg_m" in pz:
-            rows.append(["exact at that energy level (US 1976), kg/m",
-                         f"{pz['J_exact_us1976_kg_m']:.7f} ({pz['savings_vs_parameterized_pct']:.2f} % less; "
-                         f"{'not worse' if pz['not_worse'] else 'WORSE'})"])
-        elif not pz.get("success", True):
-            rows.append(["comparison", "not completed: " + pz.get("message", "")[:80]])
-        if pz.get("smooth"):
-            rows.append(["smooth model: parameterized optimum / exact at its mean Mach, kg/m",
-                         _smooth_comparison(pz["smooth"])])
-    rows += [["iterations, evaluations, solve time s",
-              f"{res['iterations']}, {res['nfev']}, {res['solve_time_s']:.1f}"],
-             ["route", res.get("route", "seed")]]
-    rc = res.get("range_continuation")
-    if rc:
-        rows.append(["free r_f (continuation in r_f)", rc["message"]])
-    disc = res.get("arc_discovery")
-    if disc:
-        rows.append(["arc discovery (relaxed throttle)", disc["message"]])
-    return format_table(rows, [res["case"], "value"]) + "\n" + res["message"]
-
-
-def _plot(res, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    h = res["histories"]
-    r = h["r_m"] / 1e3
-    panels = [("h_m", "altitude, km", 1e-3), ("mach", "Mach", 1.0), ("alpha_deg", "alpha, deg", 1.0),
-              ("load_factor", "load factor, g", 1.0), ("heating_W_cm2", "heating, W/cm^2", 1.0),
-              ("switching_function", "switching function Delta", 1.0)]
-    fig, axes = plt.subplots(3, 2, figsize=(10, 9), sharex=True)
-    seed = res["seed_trajectory"]
-    for ax, (k, lab, f) in zip(axes.ravel(), panels):
-        if k not in h:
-            ax.set_visible(False)
-            continue
-        ax.plot(r, h[k] * f, label="exact")
-        if k in ("h_m", "mach", "alpha_deg"):
-            ax.plot(seed.r / 1e3, {"h_m": seed.h, "mach": seed.mach, "alpha_deg": seed.alpha_deg}[k] * f, "--",
-                    label="seed")
-        ax.set_ylabel(lab)
-        for s in res["switches_m"]:
-            ax.axvline(s / 1e3, color="k", lw=0.5)
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend()
-    for ax in axes[-1]:
-        ax.set_xlabel("range, km")
-    fig.suptitle(f"{res['case']}: J = {res['J_kg_m']:.6f} kg/m (seed {res['seed_J_kg_m']:.6f})")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-
-
-def write_outputs(res, out_dir):
-    """``<case>.json`` (summary) and, for a converged case, ``<case>.png`` under ``out_dir``."""
-    os.makedirs(out_dir, exist_ok=True)
-    with open(os.path.join(out_dir, f"{res['case']}.json"), "w") as fh:
-        fh.write(dumps(res.summary(), indent=2))
-    if "histories" in res:
-        _plot(res, os.path.join(out_dir, f"{res['case']}.png"))
-
-
 def run(args) -> int:
     cfg = model_from_args(args)
     with open_sinks(mcap=args.mcap, rrd=args.rrd, name=f"solve-{args.case}") as sink:
@@ -179,143 +63,3 @@ def run(args) -> int:
     return 0 if res["success"] else 1
 
 
-def solve_all(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, progress=None,
-              cases=None) -> dict:
-    """Solve every exact case (sharing seeds and continuation solutions); write JSON and figures
-    under ``out_dir/exact``.  ``log_context(name)`` gives a context manager yielding the sink of
-    each case.  Returns ``{case: CruiseResult}``."""
-    from ..models.config import DEFAULT
-
-    cfg = DEFAULT if cfg is None else cfg
-    seeds, sols, out = {}, {}, {}
-    log = (lambda s: print(s, file=progress, flush=True)) if progress else None
-    for name in cases or CASES:
-        ctx = log_context(f"solve-{name}") if log_context else nullcontext(None)
-        if log:
-            log(f"[exact] {name} ...")
-        with ctx as sink:
-            res = solve_case(name, cfg, sinks=sink, seed_cache=seeds, solution_cache=sols, log=log, compare=True)
-        write_outputs(res, os.path.join(out_dir, "exact"))
-        out[name] = res
-    return out
-
-
-def solve_extras(results: dict, cfg=None, out_dir=os.path.join("runs", "out"), log_context=None,
-                 progress=None) -> dict:
-    """Beyond the default routes, for every periodic case of ``results`` (from :func:`solve_all`):
-    the arc structure discovered from the case's own seed (``route="relaxed"``) and the free-r_f
-    variant of the fixed-r_f cases (continuation in r_f from the converged solution).
-
-    Returns ``{"relaxed": {case: CruiseResult}, "free_range": {case: CruiseResult}}``; JSON and
-    figures under ``out_dir/exact`` as ``<case>-relaxed`` and ``<case>-free-range``.
-    """
-    from ..models.config import DEFAULT
-
-    cfg = DEFAULT if cfg is None else cfg
-    log = (lambda s: print(s, file=progress, flush=True)) if progress else None
-    extras, seeds = {"relaxed": {}, "free_range": {}}, {}
-    for name, r in results.items():
-        if CASES[name].kind != "periodic":
-            continue
-        variants = [("relaxed", lambda sink: solve_case(name, cfg, route="relaxed", both_atmospheres=False,
-                                                          seed_cache=seeds, sinks=sink, log=log))]
-        if not CASES[name].free_range and r.get("success"):
-            variants.append(("free_range", lambda sink: solve_free_range(name, cfg, prev=r, sinks=sink, log=log)))
-        for kind, run_it in variants:
-            tag = kind.replace("_", "-")
-            ctx = log_context(f"solve-{name}-{tag}") if log_context else nullcontext(None)
-            if log:
-                log(f"[exact] {name} ({tag}) ...")
-            with ctx as sink:
-                res = run_it(sink)
-            res["case"] = f"{name}-{tag}"
-            write_outputs(res, os.path.join(out_dir, "exact"))
-            res["case"] = name
-            extras[kind][name] = res
-    return extras
-
-
-def format_extras(extras: dict, results: dict) -> str:
-    """Markdown: the arc structures found from the seeds and the free-r_f variants."""
-    rows = ["| case | arcs found from its own seed (relaxed throttle) | switching points, km | J relaxed route "
-            "| J default route | difference | phase (relaxed / default) | status | discovery |",
-            "|---|---|---|---|---|---|---|---|---|"]
-    for name, r in extras.get("relaxed", {}).items():
-        d = r.get("arc_discovery", {})
-        base = results.get(name, {})
-        J, Jb = r.get("J_kg_m"), base.get("J_kg_m")
-        diff = f"{100 * (J / Jb - 1):+.3f} %" if J is not None and Jb else "-"
-        rows.append("| " + " | ".join([
-            name, " / ".join(ARC_NAMES[t] for t in d.get("throttle", ())) or "-",
-            ", ".join(f"{v / 1e3:.0f}" for v in r.get("switches_m", [])) or "-", _fmt(J), _fmt(Jb), diff,
-            f"{r.get('phase')} / {base.get('phase')}", "optimal" if r.get("optimal") else f"status {r['status']}",
-            f"{d.get('time_s', float('nan')):.1f} s, eps to {d.get('eps_final', float('nan')):.2g}"
-            + (", SINGULAR-ARC CANDIDATE" if d.get("singular_arc") else "")]) + " |")
-    text = ("### Arc structure from each seed\n\nEach periodic case solved once more from its own parameterized "
-            "seed with the relaxed, entropy-regularized throttle continued toward eps -> 0 "
-            "(`shooting solve --route relaxed`), its arcs then polished as the bang-bang problem. The crest is at "
-            "r = 0 (phase gamma0); for varying mass that phase is a restriction, so its J may exceed the "
-            "default route's.\n\n" + "\n".join(rows) + "\n")
-    rows = ["| case | r_f fixed, km | J fixed | r_f free, km | J free | change | status / message |",
-            "|---|---|---|---|---|---|---|"]
-    for name, r in extras.get("free_range", {}).items():
-        base = results[name]
-        ok = r.get("success")
-        rows.append("| " + " | ".join([
-            name, f"{base['r_f_m'] / 1e3:,.1f}", _fmt(base.get("J_kg_m")),
-            f"{r['r_f_m'] / 1e3:,.1f}" if ok else "-", _fmt(r.get("J_kg_m")) if ok else "-",
-            f"{100 * (r['J_kg_m'] / base['J_kg_m'] - 1):+.3f} %" if ok else "-",
-            "optimal" if r.get("optimal") else r["range_continuation"]["message"] if "range_continuation" in r
-            else r["message"]]) + " |")
-    text += ("\n### Free r_f\n\nThe fixed-r_f cases with r_f free (transversality H = J + nu M_bar), reached by "
-             "continuation in r_f from the fixed-r_f solution (`shooting solve --free-range`).\n\n"
-             + "\n".join(rows) + "\n")
-    return text
-
-
-def _smooth_comparison(d) -> str:
-    if not d:
-        return "-"
-    if not d.get("success"):
-        return "not completed"
-    return (f"{d['J_parameterized_kg_m']:.7f} / {d['J_exact_kg_m']:.7f} ({d['savings_vs_parameterized_pct']:.2f} %, "
-            f"{'not worse' if d['not_worse'] else 'WORSE'})")
-
-
-def format_report(results: dict) -> str:
-    """Markdown section: the paper, the parameterized seeds and the exact solutions side by side."""
-    rows = ["| case | paper J_p (ref.) | paper savings % (ref.) | seed J (repaired) | exact J smooth | exact J US1976 "
-            "| steady J (same mean Mach) | savings vs steady % | vs seed % | energy-corr. J | defect | status "
-            "| param. optimum J, US1976 (its mean Mach) | exact J there: smooth / US1976 "
-            "| smooth model: param. optimum J / exact J at its mean Mach (exact saving) |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for name, r in results.items():
-        pp = r["paper"]
-        rows.append("| " + " | ".join([
-            name, f"{pp['J_p_kg_m']}", f"{pp['savings_pct']}", _fmt(r.get("seed_J_kg_m")), _fmt(r.get("J_kg_m")),
-            _fmt(r.get("J_us1976_kg_m")), _fmt(r.get("J_ss_kg_m")),
-            _fmt(r.get("savings_pct"), "{:.2f}") if r.get("status") != 4 else
-            f"{_fmt(r.get('savings_pct'), '{:.0f}')} (glide); energy-corrected "
-            f"{_fmt(r.get('energy_corrected_savings_pct'), '{:+.1f}')}",
-            _fmt(r.get("savings_vs_seed_pct"), "{:.2f}"), _fmt(r.get("energy_corrected_J_kg_m")),
-            _fmt(r.get("periodicity_defect"), "{:.1e}"),
-            "degenerate (status 4)" if r.get("status") == 4 else "optimal" if r.get("optimal")
-            else f"status {r['status']}",
-            (f"{r['parameterized']['J_kg_m']:.7f} ({r['parameterized']['mean_mach']:.3f})"
-             if r.get("parameterized") else "-"),
-            f"{_fmt((r.get('parameterized') or {}).get('J_exact_smooth_kg_m'))} / "
-            f"{_fmt((r.get('parameterized') or {}).get('J_exact_us1976_kg_m'))}",
-            _smooth_comparison((r.get("parameterized") or {}).get("smooth"))]) + " |")
-    cm = CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT["unconstrained"]
-    text = "\n".join(rows)
-    text += (f"\n\nReference (not a target): Chuang and Morimoto's unconstrained optimal periodic solution "
-             f"saved {cm} % against their steady cruise. Savings here are against steady cruise at the "
-             "*same range-mean Mach number* (optimal altitude), the seed is the parameterized set "
-             "repaired to exact periodicity at the same mean Mach and r_f. The last three columns compare "
-             "with the parameterized optimum of issue 3 (M0 held): in the 1976 standard, and entirely in the "
-             "smooth atmosphere (parameterized optimum re-optimized there), where the re-solve under the "
-             "standard stalls on its kinks. Figures: `exact/<case>.png`.\n")
-    for name, r in results.items():
-        if not r.get("success"):
-            text += f"\n* **{name}**: {r['message']}"
-    return text

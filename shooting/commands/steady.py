@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 from ..problems.steady_reference import steady_reference
-from ._common import add_model_arguments, format_table, model_from_args, print_json
+from ..study.steady import format_reference
+from ._common import add_model_arguments, model_from_args, print_json
 
 
 def register(sub):
@@ -16,29 +17,10 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def _fmt(v, q):
-    if q.startswith("J_"):
-        return f"{v:.7f}"
-    if q.endswith("_m"):
-        return f"{v:,.1f}"
-    return f"{v:.4f}"
-
-
 def run(args) -> int:
     ref = steady_reference(args.case, model_from_args(args))
     if args.json:
         print_json(ref)
-        return 0
-    print(f"Steady-state reference of {ref['case']}: h = {ref['h_m']:,.0f} m, M = {ref['mach']:g}"
-          + (f", mass-varying over r_f = {ref['range_m']:,.0f} m" if ref["range_m"] else ", constant mass"))
-    rows = []
-    for r in ref["comparison"]:
-        tol = "-" if r["tolerance"] is None else (
-            f"{100 * r['tolerance']:g} %" if r["tolerance_kind"] == "relative" else f"{r['tolerance']:g}")
-        ok = {True: "yes", False: "NO", None: "-"}[r["within"]]
-        rows.append((r["quantity"], _fmt(r["ours"], r["quantity"]), _fmt(r["paper"], r["quantity"]),
-                     f"{100 * r['relative_difference']:+.2f} %", tol, ok))
-    print(format_table(rows, ["quantity", "ours", "paper (reference)", "difference", "tolerance", "within"]))
-    print(f"status: {'feasible' if ref['feasible'] else 'INFEASIBLE'} ({ref['message']})")
-    print("J_ss has no pass/fail tolerance: I_sp (not in the paper) was backed out of it (MODEL.md).")
+    else:
+        print(format_reference(ref))
     return 0

@@ -8,24 +8,52 @@ for Nonlinear Problems*, Springer 2004, Sec. 3.3 and 7.1): a trial
 reduced by Deuflhard's prediction ``lam^2 |dz| / (2 |dz_bar - (1 - lam) dz|)``.
 Near the solution (full step accepted with contraction ``theta < theta_reuse``)
 the Jacobian is kept and the next iterate costs one state-only integration
-(simplified Newton).  When damping fails: Levenberg-Marquardt steps on
+(simplified Newton).  When damping fails: dogleg trust-region steps on
 ``|F|^2`` (the least-squares fallback), then node insertion in the segments
 with the largest defects.  Segments whose transition matrix grows beyond
 ``max_growth`` are split as well.
+
+Strategies (methods of :class:`_Newton`, one pass of :meth:`_Newton.iteration` each)
+-------------------------------------------------------------------------------------
+start, place_for_speed, condition_initial
+    node placement for speed, then an integrable, well-conditioned first Jacobian
+termination
+    the convergence test and the iteration budget
+damped_step, line_search, accept
+    the damped (or full) Newton step; ``accept`` keeps the Jacobian after a fast
+    contraction (Jacobian reuse, simplified Newton) or asks for a fresh one
+trust_region_step, dogleg
+    the least-squares globalization once damping has failed
+insert_nodes, split_ill_conditioned, stragglers
+    node insertion: where the defects are, where ``Phi`` grows, where the lockstep lags
+coarse_restart
+    damping failed on the placed nodes: restart on the given nodes
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spl
+
+from ._linear import LinearSolver
+from ._outcome import Outcome, failure_status, is_converged
+from ._result import Status
+from ._trust_region import dogleg_point, updated_radius
 
 __all__ = ["NewtonOptions", "newton", "Outcome", "failure_status", "is_converged", "LinearSolver"]
 
 
 @dataclass
 class NewtonOptions:
+    """Tolerances and limits of one Newton solve (``solve_bvp`` fills them from its options).
+
+    ``tol``, ``bc_tol``: convergence; ``xtol``: a negligible scaled correction;
+    ``lam_min``: the smallest damping factor; ``lam_switch``: damping below it
+    switches to the trust region; ``theta_reuse``: contraction below which the
+    Jacobian is kept (0 disables the reuse); ``residual_growth``: the guard of
+    the monotonicity test; ``placement_*``: node placement for speed.
+    """
+
     tol: float = 1e-8
     bc_tol: float = 1e-8
     max_iter: int = 50
@@ -43,94 +71,24 @@ class NewtonOptions:
     placement_safety: float = 0.5
 
 
-@dataclass
-class Outcome:
-    status: int
-    detail: str
-    z: np.ndarray
-    ev: object
-    sh: object
-    niter: int
-
-
-class LinearSolver:
-    """Sparse LU (SuperLU) of the shooting Jacobian with a 1-norm condition estimate.
-
-    Singular matrices get minimum-norm least-squares solutions (LSQR) instead.
-    A matrix counts as singular when ``rcond < rcond_min``; the solver passes
-    ``10 rtol``: a Jacobian from an integration accurate to ``rtol`` cannot
-    tell a smaller reciprocal condition number from zero.
-    """
-
-    def __init__(self, J, rcond_min=1e-14):
-        self.J = J if sp.isspmatrix_csc(J) else sp.csc_matrix(J)
-        self.singular = False
-        self.rcond = 0.0
-        try:
-            self.lu = spl.splu(self.J)
-        except RuntimeError:  # "Factor is exactly singular"
-            self.lu, self.singular = None, True
-            return
-        with np.errstate(all="ignore"):
-            inv_norm = self._inverse_norm_estimate()
-        anorm = float(np.abs(self.J).sum(axis=0).max())
-        if np.isfinite(inv_norm) and inv_norm > 0 and anorm > 0:
-            self.rcond = 1.0 / (anorm * inv_norm)
-        self.singular = not (self.rcond > rcond_min)
-
-    def _inverse_norm_estimate(self, iterations=4):
-        """Hager's estimate of ``||J^{-1}||_1`` (Higham, *Accuracy and Stability*, Alg. 15.1)."""
-        N = self.J.shape[0]
-        v = np.full(N, 1.0 / N)
-        est = 0.0
-        for _ in range(iterations):
-            y = self.lu.solve(v)
-            est_new = float(np.abs(y).sum())
-            if not np.isfinite(est_new):
-                return np.inf
-            zeta = np.where(y >= 0, 1.0, -1.0)
-            zz = self.lu.solve(zeta, trans="T")
-            j = int(np.argmax(np.abs(zz)))
-            if est_new <= est or abs(zz[j]) <= zz @ v:
-                return max(est, est_new)
-            est = est_new
-            v = np.zeros(N)
-            v[j] = 1.0
-        return est
-
-    def solve(self, rhs):
-        if self.singular:
-            return spl.lsqr(self.J, rhs, atol=1e-15, btol=1e-15, iter_lim=10 * self.J.shape[0])[0]
-        return self.lu.solve(rhs)
-
-
-def is_converged(sh, ev, tol, bc_tol):
-    """Scaled continuity defects ``|c_i| / (1 + |y_{i+1}|) <= tol`` and ``|g| <= bc_tol``.
-
-    The Newton iteration requires in addition a scaled Newton correction below ``tol``.
-    """
-    if not ev.ok:
-        return False
-    Y, _ = sh.unpack(ev.z)
-    scaled = np.abs(ev.cont) / (1.0 + np.abs(Y[:, 1:].T))
-    c = scaled.max() if scaled.size else 0.0
-    b = np.abs(ev.bcres).max() if ev.bcres.size else 0.0
-    return c <= tol and b <= bc_tol
-
-
-def failure_status(ev):
-    """Status code and detail for a failed evaluation."""
-    seg = "" if ev.failed_segment is None else f"segment {ev.failed_segment}"
-    if ev.failure == "exception":
-        return 6, str(ev.exception)
-    if ev.failure == "nonfinite":
-        return 5, seg or "boundary conditions or Jacobian"
-    kind = {"underflow": "step size underflow", "max_steps": "too many steps"}[ev.failure]
-    return 4, f"{kind} in {seg}" if seg else kind
-
-
 def _wnorm(v, w):
+    """Root-mean-square norm of ``v * w`` (the scaled norm of the monotonicity test)."""
     return float(np.sqrt(np.mean((v * w) ** 2))) if v.size else 0.0
+
+
+def _monotone(theta, lam, nFt, nF, growth):
+    """Deuflhard's natural monotonicity test ``theta <= 1 - lam/4`` (guarded against an
+    exploding residual ``|F_t| > growth |F|``), or the residual decrease ``|F_t| <= (1 - lam/4) |F|``
+    (guarded against a wild simplified correction ``theta > growth``)."""
+    return (theta <= 1.0 - lam / 4.0 and nFt <= growth * nF) or \
+        (nFt <= (1.0 - lam / 4.0) * nF and theta <= growth)
+
+
+def _damping_prediction(lam, ndz, dzb, dz, w):
+    """The next damping factor: Deuflhard's ``lam^2 |dz| / (2 |dz_bar - (1 - lam) dz|)``,
+    kept within ``[lam / 10, lam / 2]``."""
+    pred = lam * lam * ndz / (2.0 * max(_wnorm(dzb - (1.0 - lam) * dz, w), 1e-300))
+    return max(0.1 * lam, min(0.5 * lam, pred))
 
 
 def newton(sh, z0, opts: NewtonOptions, evaluate, limiter=None, log=None):
@@ -139,7 +97,8 @@ def newton(sh, z0, opts: NewtonOptions, evaluate, limiter=None, log=None):
     Parameters
     ----------
     sh : Shooting
-    z0 : ndarray
+    z0 : (N,) ndarray
+        Initial unknowns ``[y_0, ..., y_{m-1}, p]``.
     opts : NewtonOptions
     evaluate : callable
         ``evaluate(sh, z, jac) -> Evaluation`` (records telemetry).
@@ -157,7 +116,14 @@ def newton(sh, z0, opts: NewtonOptions, evaluate, limiter=None, log=None):
 
 
 class _Newton:
-    """State of one globalized Newton solve (see the module docstring)."""
+    """State of one globalized Newton solve (see the module docstring).
+
+    The iterate ``z`` and its evaluation ``ev``; ``lin`` the factored Jacobian,
+    ``fresh`` whether it belongs to ``z`` (False during simplified Newton steps);
+    ``lam_next`` the first damping factor of the next step, ``last_theta`` the
+    contraction of the last accepted full step, ``radius`` the trust radius
+    (scaled norm) once damping has failed, else None.
+    """
 
     def __init__(self, sh, opts, evaluate, limiter, log):
         self.sh, self.opts, self._evaluate = sh, opts, evaluate
@@ -169,6 +135,11 @@ class _Newton:
         self.place = bool(opts.refine and opts.steps_per_segment)  # node placement for speed
         self.placed = False  # the placement added nodes to the user's
         self.initial = None  # (Shooting, z) of the user's nodes and guess
+        self.z = self.ev = self.lin = None
+        self.fresh = False
+        self.lam_next = 1.0
+        self.last_theta = None
+        self.radius = None
 
     # -- helpers -------------------------------------------------------------
     def evaluate(self, z, jac, trial=False):
@@ -180,6 +151,11 @@ class _Newton:
         if ev.ok and ev.n_steps is not None and ev.n_steps.size:
             self.step_cap = max(64, 8 * int(ev.n_steps.max()))
         return ev
+
+    def refresh(self):
+        """Evaluate the iterate with its Jacobian: None, or the Outcome of a failed integration."""
+        self.ev = self.evaluate(self.z, True)
+        return None if self.ev.ok else self.fail(self.ev, self.z)
 
     def out(self, status, detail, z, ev):
         return Outcome(status, detail, z, ev, self.sh, self.niter)
@@ -198,34 +174,50 @@ class _Newton:
         return (self.opts.refine and self.refinements < self.opts.max_refinements
                 and self.sh.m + count <= self.opts.max_nodes)
 
-    # -- phases --------------------------------------------------------------
+    # -- start ---------------------------------------------------------------
     def start(self, z):
-        """Node placement, then an integrable, well-conditioned initial evaluation with J."""
-        opts = self.opts
+        """Node placement, then an integrable, well-conditioned initial evaluation with J.
+
+        Returns ``(z, ev)``, or ``(z, Outcome)`` when the guess cannot be integrated.
+        """
         self.step_cap = None
         if self.initial is None:
             self.initial = (self.sh, z)
         if self.place:
-            sh = self.sh
-            rl = max(sh.rtol, opts.placement_rtol)
-            probe = sh.loosened(rl, sh.atol * rl / sh.rtol)
-            probe.warm = np.ones(sh.m - 1)
-            ev = self._evaluate(probe, z, False)
-            if ev.ok:
-                placed = probe.place_nodes(ev, opts.steps_per_segment, opts.placement_safety,
-                                           rtol_target=sh.rtol)
-                if placed is not None and placed[0].m <= opts.max_nodes:
-                    placed[0].rtol, placed[0].atol = sh.rtol, sh.atol
-                    self.log("info", f"node placement: {sh.m} -> {placed[0].m} nodes")
-                    self.sh, z = placed
-                    self.placed = True
-        self.max_placed = min(opts.max_nodes, 4 * self.sh.m)
+            z = self.place_for_speed(z)
+        self.max_placed = min(self.opts.max_nodes, 4 * self.sh.m)
         ev = self._evaluate(self.sh, z, True)
         if ev.ok and self.place:
             m = self.sh.m
             z = self.stragglers(z, ev)  # a segment the placement made too long
             if self.sh.m != m:
                 ev = self._evaluate(self.sh, z, True)
+        return self.condition_initial(z, ev)
+
+    def place_for_speed(self, z):
+        """Nodes added so that every segment takes about ``steps_per_segment`` integrator steps.
+
+        Integrates the guess at the loose ``placement_rtol`` and places the nodes
+        for the requested ``rtol`` (``Shooting.place_nodes``); returns the new ``z``.
+        """
+        opts, sh = self.opts, self.sh
+        rl = max(sh.rtol, opts.placement_rtol)
+        probe = sh.loosened(rl, sh.atol * rl / sh.rtol)
+        probe.warm = np.ones(sh.m - 1)
+        ev = self._evaluate(probe, z, False)
+        if not ev.ok:
+            return z
+        placed = probe.place_nodes(ev, opts.steps_per_segment, opts.placement_safety, rtol_target=sh.rtol)
+        if placed is None or placed[0].m > opts.max_nodes:
+            return z
+        placed[0].rtol, placed[0].atol = sh.rtol, sh.atol
+        self.log("info", f"node placement: {sh.m} -> {placed[0].m} nodes")
+        self.sh, z = placed
+        self.placed = True
+        return z
+
+    def condition_initial(self, z, ev):
+        """Split segments that cannot be integrated or whose ``Phi`` grows beyond ``max_growth``."""
         while True:
             if not ev.ok:
                 if ev.failure == "exception" or ev.failed_segment is None or not self.can_split(1):
@@ -233,7 +225,7 @@ class _Newton:
                 segs = [ev.failed_segment]
                 why = "initial guess not integrable"
             else:
-                segs = _long_segments(ev, opts)
+                segs = _long_segments(ev, self.opts)
                 if not segs or not self.can_split(len(segs)):
                     return z, ev
                 why = "ill-conditioned segments"
@@ -252,206 +244,236 @@ class _Newton:
         self.sh, z = out
         return z
 
+    # -- the iteration -------------------------------------------------------
     def run(self, z):
-        opts = self.opts
+        """Iterate from ``z`` until an :class:`Outcome`."""
         z, ev = self.start(z)
         if isinstance(ev, Outcome):
             return ev
-        lin = None
-        fresh = False
-        lam_next = 1.0
-        last_theta = None  # contraction of the last accepted full step
-        radius = None  # trust radius (scaled norm) once damping has failed
+        self.z, self.ev = z, ev
         while True:
-            if ev.J is not None:
-                segs = _long_segments(ev, opts)
-                if segs and self.can_split(len(segs)):
-                    z = self.split(z, segs, "ill-conditioned segments")
-                    ev = self.evaluate(z, True)
-                    if not ev.ok:
-                        return self.fail(ev, z)
-                    continue
-                lin = LinearSolver(ev.J, max(1e-14, 10.0 * self.sh.rtol))
-                fresh = True
-            w = 1.0 / (1.0 + np.abs(z))
-            dz = -lin.solve(ev.F)
-            if not np.all(np.isfinite(dz)):
-                return self.out(2, "non-finite Newton step", z, ev)
-            # converged: small defects and a small (simplified) Newton correction, i.e. the
-            # estimated error of z, scaled by 1 + |z|, below tol
-            if is_converged(self.sh, ev, opts.tol, opts.bc_tol) and \
-                    (lin.singular or np.max(np.abs(dz) * w) <= opts.tol):
-                return self.out(0, "", z, ev)
-            if self.niter >= opts.max_iter:
-                return self.out(1, f"{self.niter} iterations", z, ev)
-            self.niter += 1
-            ndz = _wnorm(dz, w)
-            nF = float(np.linalg.norm(ev.F))
-            if fresh and not lin.singular and np.max(np.abs(dz) * w) <= opts.xtol:
-                evt = self.evaluate(z + dz, False, trial=True)  # negligible correction: take it, stop
-                if evt.ok:
-                    return self.out(0, "", z + dz, evt)
-            if radius is not None and fresh:
-                # -- trust-region (dogleg) mode: the least-squares globalization --------------
-                zt, evt, radius, full = self.dogleg(z, ev, dz, w, radius)
-                if evt is None:
-                    if radius < 1e-6 * np.sqrt(z.size):
-                        res = self.stalled(z, ev, lin, nF)
-                        if isinstance(res, Outcome):
-                            return res
-                        z, ev = res
-                        radius, lam_next = None, 1.0
-                    continue
-                z, ev = zt, evt
-                if full:
-                    radius = None  # the Newton step fits: back to damped Newton
-                    lam_next = 1.0
-                ev = self.evaluate(z, True)
-                if not ev.ok:
-                    return self.fail(ev, z)
+            out = self.iteration()
+            if out is not None:
+                return out
+
+    def iteration(self):
+        """One pass: factor a fresh Jacobian, test, then one step of the current strategy.
+
+        Returns the :class:`Outcome` that ends the solve, or None to go on.
+        """
+        if self.ev.J is not None:
+            segs = _long_segments(self.ev, self.opts)
+            if segs and self.can_split(len(segs)):
+                return self.split_ill_conditioned(segs)
+            self.lin = LinearSolver(self.ev.J, max(1e-14, 10.0 * self.sh.rtol))
+            self.fresh = True
+        z, ev, lin = self.z, self.ev, self.lin
+        w = 1.0 / (1.0 + np.abs(z))
+        dz = -lin.solve(ev.F)
+        if not np.all(np.isfinite(dz)):
+            return self.out(Status.SINGULAR, "non-finite Newton step", z, ev)
+        stop = self.termination(dz, w)
+        if stop is not None:
+            return stop
+        self.niter += 1
+        nF = float(np.linalg.norm(ev.F))
+        if self.fresh and not lin.singular and np.max(np.abs(dz) * w) <= self.opts.xtol:
+            evt = self.evaluate(z + dz, False, trial=True)  # negligible correction: take it, stop
+            if evt.ok:
+                return self.out(Status.CONVERGED, "", z + dz, evt)
+        if self.radius is not None and self.fresh:
+            return self.trust_region_step(dz, w, nF)
+        return self.damped_step(dz, w, nF)
+
+    def termination(self, dz, w):
+        """Converged, or out of iterations: the Outcome, else None.
+
+        Converged: small defects and a small (simplified) Newton correction, i.e.
+        the estimated error of ``z``, scaled by ``1 + |z|`` (``w`` its inverse), below ``tol``.
+        """
+        opts, z, ev = self.opts, self.z, self.ev
+        if is_converged(self.sh, ev, opts.tol, opts.bc_tol) and \
+                (self.lin.singular or np.max(np.abs(dz) * w) <= opts.tol):
+            return self.out(Status.CONVERGED, "", z, ev)
+        if self.niter >= opts.max_iter:
+            return self.out(Status.MAX_ITER, f"{self.niter} iterations", z, ev)
+        return None
+
+    def split_ill_conditioned(self, segs):
+        """Split the segments ``segs`` whose transition matrix grew beyond ``max_growth``."""
+        self.z = self.split(self.z, segs, "ill-conditioned segments")
+        return self.refresh()
+
+    # -- damped Newton -------------------------------------------------------
+    def damped_step(self, dz, w, nF):
+        """A damped Newton step along ``dz`` (``w`` the scaling, ``nF`` = ``|F(z)|``).
+
+        Accepted: :meth:`accept`.  Rejected with a kept Jacobian: redo the iteration
+        with a fresh one; on nodes placed for speed: :meth:`coarse_restart`; else
+        switch to the trust region (:meth:`trust_region_step`).
+        """
+        opts = self.opts
+        ndz = _wnorm(dz, w)
+        lam = self.limiter(self.sh, self.z, dz, self.lam_next if self.fresh else 1.0)
+        found = self.line_search(dz, w, ndz, nF, lam)
+        if isinstance(found, Outcome):
+            return found
+        accepted, lam, theta, zt, evt = found
+        self.log("debug", f"iteration {self.niter}: lam {lam:.3g}, theta {theta:.3g}, |F| {nF:.3e}, "
+                 f"{'accepted' if accepted else 'rejected'}{'' if self.fresh else ' (simplified)'}")
+        if accepted:
+            return self.accept(lam, theta, zt, evt)
+        if not self.fresh:
+            self.niter -= 1  # the stale Jacobian failed: refresh it and redo this iteration
+            return self.refresh()
+        if self.placed:
+            # damping failed on the nodes placed for speed: restart from the guess on the
+            # user's nodes, whose longer segments let the flow itself carry the iterate
+            # (nonlinear elimination of the placed nodes; see docs/engine.md, Globalization)
+            return self.coarse_restart()
+        # damping failed with a fresh Jacobian: switch to the trust-region mode
+        self.log("info", f"iteration {self.niter}: damped Newton failed, trust-region steps")
+        self.radius = max(opts.lam_switch * ndz, 1e-3) * np.sqrt(self.z.size)
+        return None
+
+    def line_search(self, dz, w, ndz, nF, lam):
+        """Trials ``z + lam dz`` from ``lam`` down, under the natural monotonicity test.
+
+        A kept (simplified Newton) Jacobian gets one trial.  Returns the Outcome
+        when a trial meets the convergence test, else ``(accepted, lam, theta,
+        z_trial, ev_trial)`` with ``theta = |dz_bar| / |dz|`` the contraction.
+        """
+        opts, z, lin = self.opts, self.z, self.lin
+        # when the last full step contracted slowly, the next Jacobian will be needed:
+        # integrate the sensitivities along with the full-step trial (optimistic)
+        optimistic = self.fresh and lam == 1.0 and self.last_theta is not None and \
+            self.last_theta >= opts.theta_reuse
+        accepted, theta, zt, evt = False, 1.0, None, None
+        while lam >= opts.lam_min:
+            zt = z + lam * dz
+            evt = self.evaluate(zt, optimistic, trial=True)
+            optimistic = False
+            if not evt.ok:
+                lam *= 0.25
                 continue
-            lam = self.limiter(self.sh, z, dz, lam_next if fresh else 1.0)
-            # when the last full step contracted slowly, the next Jacobian will be needed:
-            # integrate the sensitivities along with the full-step trial (optimistic)
-            optimistic = fresh and lam == 1.0 and last_theta is not None and last_theta >= opts.theta_reuse
-            accepted, theta = False, 1.0
-            while lam >= opts.lam_min:
-                zt = z + lam * dz
-                evt = self.evaluate(zt, optimistic, trial=True)
-                optimistic = False
-                if not evt.ok:
-                    lam *= 0.25
-                    continue
-                dzb = -lin.solve(evt.F)
-                # the trial point meets the convergence test itself (defects and its simplified
-                # correction below tol): stop, even if it does not contract, which happens when
-                # the residual is at the integrator's noise floor
-                wt = 1.0 / (1.0 + np.abs(zt))
-                if is_converged(self.sh, evt, opts.tol, opts.bc_tol) and not lin.singular and \
-                        np.max(np.abs(dzb) * wt) <= opts.tol:
-                    return self.out(0, "", zt, evt)
-                theta = _wnorm(dzb, w) / ndz if ndz > 0 else 0.0
-                nFt = float(np.linalg.norm(evt.F))
-                # natural monotonicity (guarded against an exploding residual), or a residual
-                # decrease (guarded against a wild simplified correction)
-                if (theta <= 1.0 - lam / 4.0 and nFt <= opts.residual_growth * nF) or \
-                        (nFt <= (1.0 - lam / 4.0) * nF and theta <= opts.residual_growth):
-                    accepted = True
-                    break
-                if not fresh:
-                    break
-                pred = lam * lam * ndz / (2.0 * max(_wnorm(dzb - (1.0 - lam) * dz, w), 1e-300))
-                lam = max(0.1 * lam, min(0.5 * lam, pred))
-                if lam < opts.lam_switch:
-                    break
-            self.log("debug", f"iteration {self.niter}: lam {lam:.3g}, theta {theta:.3g}, |F| {nF:.3e}, "
-                     f"{'accepted' if accepted else 'rejected'}{'' if fresh else ' (simplified)'}")
-            if accepted:
-                z, ev = zt, evt
-                last_theta = theta if lam == 1.0 else None
-                if ev.J is not None:
-                    lam_next = 1.0
-                    continue
-                if lam == 1.0 and theta < opts.theta_reuse and not lin.singular:
-                    fresh = False  # keep the Jacobian: simplified Newton step next
-                    continue
-                lam_next = min(1.0, 4.0 * lam)
-                if lam == 1.0 and theta < 0.5:
-                    z = self.stragglers(z, ev)
-                ev = self.evaluate(z, True)
-                if not ev.ok:
-                    return self.fail(ev, z)
-                continue
-            if not fresh:
-                self.niter -= 1  # the stale Jacobian failed: refresh it and redo this iteration
-                ev = self.evaluate(z, True)
-                if not ev.ok:
-                    return self.fail(ev, z)
-                continue
-            if self.placed:
-                # damping failed on the nodes placed for speed: restart from the guess on the
-                # user's nodes, whose longer segments let the flow itself carry the iterate
-                # (nonlinear elimination of the placed nodes; see docs/engine.md, Globalization)
-                res = self.coarse_restart()
-                if isinstance(res, Outcome):
-                    return res
-                z, ev = res
-                lin, fresh, lam_next, last_theta = None, False, 1.0, None
-                continue
-            # damping failed with a fresh Jacobian: switch to the trust-region mode
-            self.log("info", f"iteration {self.niter}: damped Newton failed, trust-region steps")
-            radius = max(opts.lam_switch * ndz, 1e-3) * np.sqrt(z.size)
+            dzb = -lin.solve(evt.F)
+            # the trial point meets the convergence test itself (defects and its simplified
+            # correction below tol): stop, even if it does not contract, which happens when
+            # the residual is at the integrator's noise floor
+            wt = 1.0 / (1.0 + np.abs(zt))
+            if is_converged(self.sh, evt, opts.tol, opts.bc_tol) and not lin.singular and \
+                    np.max(np.abs(dzb) * wt) <= opts.tol:
+                return self.out(Status.CONVERGED, "", zt, evt)
+            theta = _wnorm(dzb, w) / ndz if ndz > 0 else 0.0
+            if _monotone(theta, lam, float(np.linalg.norm(evt.F)), nF, opts.residual_growth):
+                accepted = True
+                break
+            if not self.fresh:
+                break
+            lam = _damping_prediction(lam, ndz, dzb, dz, w)
+            if lam < opts.lam_switch:
+                break
+        return accepted, lam, theta, zt, evt
+
+    def accept(self, lam, theta, zt, evt):
+        """Move to the accepted trial; keep the Jacobian after a fast full step (simplified Newton).
+
+        A full step with contraction ``theta < theta_reuse`` keeps the factored
+        Jacobian: the next iterate costs one state-only integration.  Otherwise a
+        fresh Jacobian (already there after an optimistic trial), the next first
+        damping factor ``min(1, 4 lam)``.
+        """
+        opts = self.opts
+        self.z, self.ev = zt, evt
+        self.last_theta = theta if lam == 1.0 else None
+        if evt.J is not None:
+            self.lam_next = 1.0
+            return None
+        if lam == 1.0 and theta < opts.theta_reuse and not self.lin.singular:
+            self.fresh = False  # keep the Jacobian: simplified Newton step next
+            return None
+        self.lam_next = min(1.0, 4.0 * lam)
+        if lam == 1.0 and theta < 0.5:
+            self.z = self.stragglers(self.z, evt)
+        return self.refresh()
 
     def coarse_restart(self):
-        """Back to the user's nodes and guess without placement for speed (-> (z, ev) or Outcome)."""
+        """Back to the user's nodes and guess without placement for speed (None or an Outcome)."""
         sh0, z0 = self.initial
         self.log("info", f"iteration {self.niter}: damped Newton failed on {self.sh.m} placed nodes, "
                  f"restarting from the guess on the {sh0.m} given nodes")
         self.sh, self.place, self.placed = sh0, False, False
         sh0.warm = None
         z, ev = self.start(z0)
-        return ev if isinstance(ev, Outcome) else (z, ev)
+        if isinstance(ev, Outcome):
+            return ev
+        self.z, self.ev = z, ev
+        self.lin, self.fresh, self.lam_next, self.last_theta = None, False, 1.0, None
+        return None
+
+    # -- least squares -------------------------------------------------------
+    def trust_region_step(self, dz, w, nF):
+        """One dogleg step; back to damped Newton once the full Newton step fits the region.
+
+        When the region collapses (radius below ``1e-6 sqrt(N)``): :meth:`insert_nodes`.
+        """
+        z, ev = self.z, self.ev
+        zt, evt, self.radius, full = self.dogleg(z, ev, dz, w, self.radius)
+        if evt is None:
+            if self.radius < 1e-6 * np.sqrt(z.size):
+                out = self.insert_nodes(nF)
+                if out is not None:
+                    return out
+                self.radius, self.lam_next = None, 1.0
+            return None
+        self.z, self.ev = zt, evt
+        if full:
+            self.radius = None  # the Newton step fits: back to damped Newton
+            self.lam_next = 1.0
+        return self.refresh()
 
     def dogleg(self, z, ev, dz, w, radius):
         """One dogleg trust-region trial on ``|F|^2/2`` in the scaled variables ``z w``.
 
-        Returns (z, ev or None, new radius, full) with ``full`` True when the Newton step was taken.
+        The step of :func:`~shooting.engine._trust_region.dogleg_point`, shortened by
+        the limiter.  Returns ``(z, ev or None, new radius, full)`` with ``full`` True
+        when the Newton step was taken.
         """
-        J, F = ev.J, ev.F  # J w.r.t. the scaled variables u = z w is J diag(1/w)
-        un = dz * w
-        g = (J.T @ F) / w
-        Jg = J @ (g / w)
-        nun = float(np.linalg.norm(un))
-        full = nun <= radius
-        if full:
-            us = un
-        else:
-            alpha = float(g @ g) / max(float(Jg @ Jg), 1e-300)
-            uc = -alpha * g
-            nuc = float(np.linalg.norm(uc))
-            if nuc >= radius:
-                us = -radius * g / max(float(np.linalg.norm(g)), 1e-300)
-            else:
-                d = un - uc
-                a, b, c = float(d @ d), 2.0 * float(uc @ d), nuc * nuc - radius * radius
-                t = (-b + np.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a) if a > 0 else 0.0
-                us = uc + t * d
+        J, F = ev.J, ev.F
+        us, full = dogleg_point(J, F, dz, w, radius)
         step = us / w
         lam = self.limiter(self.sh, z, step, 1.0)
         step = lam * step
-        us = step * w
-        nus = float(np.linalg.norm(us))
+        nus = float(np.linalg.norm(step * w))
         pred = float(F @ F) - float(np.sum((F + J @ step) ** 2))
         evt = self.evaluate(z + step, False, trial=True)
         if not evt.ok or pred <= 0:
             return z, None, 0.25 * min(radius, nus), False
-        actual = float(F @ F) - float(evt.F @ evt.F)
-        rho = actual / pred
+        rho = (float(F @ F) - float(evt.F @ evt.F)) / pred
         self.log("debug", f"iteration {self.niter}: trust radius {radius:.3g}, rho {rho:.3g}, "
                  f"|F| {np.sqrt(F @ F):.3e} -> {np.sqrt(evt.F @ evt.F):.3e}")
-        if rho < 0.25:
-            radius = 0.25 * min(radius, nus)
-        elif rho > 0.75 and nus >= 0.99 * radius:
-            radius = 2.0 * radius
+        radius = updated_radius(radius, rho, nus)
         if rho <= 1e-4:
             return z, None, radius, False
         return z + step, evt, radius, full and lam == 1.0 and rho > 0.5
 
-    def stalled(self, z, ev, lin, nF):
-        """Trust region collapsed: insert nodes where the defects are (-> (z, ev)), or an Outcome."""
+    def insert_nodes(self, nF):
+        """Trust region collapsed: insert nodes where the defects are (None), or the Outcome.
+
+        Singular Jacobian: ``SINGULAR``; no more nodes allowed: ``MAX_NODES`` when
+        ``max_nodes`` is the limit, else ``NO_PROGRESS``.
+        """
+        z, ev, lin = self.z, self.ev, self.lin
         if lin.singular:
-            return self.out(2, f"reciprocal condition number {lin.rcond:.1e}", z, ev)
+            return self.out(Status.SINGULAR, f"reciprocal condition number {lin.rcond:.1e}", z, ev)
         segs = _worst_segments(self.sh, ev)
         if not self.can_split(len(segs)):
             if self.sh.m + len(segs) > self.opts.max_nodes:
-                return self.out(7, f"{self.sh.m} nodes, {len(segs)} more needed, "
+                return self.out(Status.MAX_NODES, f"{self.sh.m} nodes, {len(segs)} more needed, "
                                 f"max_nodes={self.opts.max_nodes}", z, ev)
-            return self.out(3, f"residual norm {nF:.3e} after {self.niter} iterations", z, ev)
-        z = self.split(z, segs, "no progress")
-        ev = self.evaluate(z, True)
-        if not ev.ok:
-            return self.fail(ev, z)
-        return z, ev
+            return self.out(Status.NO_PROGRESS, f"residual norm {nF:.3e} after {self.niter} iterations", z, ev)
+        self.z = self.split(z, segs, "no progress")
+        return self.refresh()
 
 
 def _long_segments(ev, opts):

@@ -1,34 +1,80 @@
-"""Result object, dense output and the table of termination messages."""
+"""Result object, dense output and the status vocabulary of the engine."""
 from __future__ import annotations
+
+from enum import IntEnum
 
 import numpy as np
 from scipy.optimize import OptimizeResult
 
-__all__ = ["BVPResult", "DenseSolution", "MESSAGES", "STATUS_NAMES", "message_for"]
+__all__ = ["Status", "BVPResult", "DenseSolution", "NodeInterpolant", "MESSAGES", "STATUS_NAMES",
+           "message_for"]
 
-#: status -> (name, message template).  Templates may use {detail}.
+
+class Status(IntEnum):
+    """What a solve of :func:`shooting.engine.solve_bvp` ended with (``BVPResult.status``).
+
+    0-3 have the numbers and meanings of :func:`scipy.integrate.solve_bvp`
+    (converged, maximum number of nodes exceeded, singular Jacobian, boundary
+    conditions not satisfied); the engine's other outcomes follow from 4 on.
+    The values are those of ``result.status`` and of the ``status`` of the sinks'
+    ``finish`` event; :data:`MESSAGES` holds the name and the message of each.
+    ``INTERRUPTED`` and ``INTERNAL_ERROR`` never reach a result: they are only the
+    ``finish`` event of a solve whose exception propagates to the caller.
+    Compare with the names (``res.status == Status.MAX_ITER``), not the numbers.
+    """
+
+    INTERNAL_ERROR = -2
+    INTERRUPTED = -1
+    CONVERGED = 0
+    MAX_NODES = 1
+    SINGULAR = 2
+    BC_NOT_SATISFIED = 3
+    MAX_ITER = 4
+    NO_PROGRESS = 5
+    INTEGRATION_FAILED = 6
+    NONFINITE = 7
+    EXCEPTION = 8
+
+
+#: status -> (name, message template).  Templates may use {detail}.  The messages of 0-3
+#: begin with scipy's ``TERMINATION_MESSAGES``.
 MESSAGES = {
-    0: ("converged", "The shooting residual converged to the requested tolerance."),
-    1: ("max_iter", "The maximum number of Newton iterations was reached ({detail}). Try: a larger "
-        "max_iter, a better initial guess, more nodes, or continuation in a problem parameter "
-        "(shooting.engine.continuation)."),
-    2: ("singular", "The Jacobian of the shooting system is singular ({detail}). Try: check that bc "
-        "gives n + k independent conditions; an autonomous periodic problem needs the period as a "
-        "parameter and a phase condition transversal to the flow (see shooting.engine.solve_periodic); "
-        "perturb the initial guess away from an equilibrium."),
-    3: ("no_progress", "No progress: damped Newton steps, least-squares steps and node insertion did "
-        "not reduce the residual ({detail}). Try: a better initial guess, more nodes, or continuation "
-        "from an easier problem (shooting.engine.continuation)."),
-    4: ("integration_failed", "The integration of a segment failed ({detail}). Try: more nodes (shorter "
-        "segments), a looser rtol/atol, a larger max_steps, or check the right-hand side for "
-        "singularities and stiffness near that interval."),
-    5: ("nonfinite", "fun or bc returned non-finite values (NaN or inf) ({detail}). Try: a better "
-        "initial guess, more nodes, or guard the right-hand side against leaving its domain."),
-    6: ("exception", "fun or bc raised an exception ({detail}). Try: fix the function, or keep the "
-        "iterates in its domain with a better guess or more nodes."),
-    7: ("max_nodes", "Node insertion would exceed max_nodes ({detail}). Try: a larger max_nodes or a "
-        "better initial guess."),
+    Status.INTERNAL_ERROR: ("internal_error", "The solver itself raised an exception ({detail}); it "
+                            "propagates to the caller and the sinks get a finish event with this status. "
+                            "Try: rerun with verbose=2 and report the problem with the exception."),
+    Status.INTERRUPTED: ("interrupted", "The solve was interrupted ({detail}: SIGINT or SIGTERM); the "
+                         "exception propagates and the sinks get a finish event with this status. Try: "
+                         "a smaller max_iter or a looser tol for a shorter run."),
+    Status.CONVERGED: ("converged", "The algorithm converged to the desired accuracy."),
+    Status.MAX_NODES: ("max_nodes", "The maximum number of mesh nodes is exceeded ({detail}). Try: a larger "
+                       "max_nodes, a looser tol, or a better initial guess."),
+    Status.SINGULAR: ("singular", "A singular Jacobian encountered when solving the shooting system "
+                      "({detail}). Try: check that bc gives n + k independent conditions; an autonomous "
+                      "periodic problem needs the period as a parameter and a phase condition transversal "
+                      "to the flow (see shooting.engine.solve_periodic); perturb the initial guess away "
+                      "from an equilibrium."),
+    Status.BC_NOT_SATISFIED: ("bc_not_satisfied", "The solver was unable to satisfy boundary conditions "
+                              "tolerance ({detail}): the differential equation holds to tol, the boundary "
+                              "residual does not reach bc_tol. Try: a larger max_iter, a looser bc_tol, or "
+                              "check bc for inconsistent or badly scaled conditions."),
+    Status.MAX_ITER: ("max_iter", "The maximum number of Newton iterations was reached ({detail}). Try: a "
+                      "larger max_iter, a better initial guess, more nodes, or continuation in a problem "
+                      "parameter (shooting.engine.continuation)."),
+    Status.NO_PROGRESS: ("no_progress", "No progress: damped Newton steps, least-squares steps and node "
+                         "insertion did not reduce the residual ({detail}). Try: a better initial guess, "
+                         "more nodes, or continuation from an easier problem "
+                         "(shooting.engine.continuation)."),
+    Status.INTEGRATION_FAILED: ("integration_failed", "The integration of a segment failed ({detail}). "
+                                "Try: more nodes (shorter segments), a looser rtol/atol, a larger "
+                                "max_steps, or check the right-hand side for singularities and stiffness "
+                                "near that interval."),
+    Status.NONFINITE: ("nonfinite", "fun or bc returned non-finite values (NaN or inf) ({detail}). Try: a "
+                       "better initial guess, more nodes, or guard the right-hand side against leaving "
+                       "its domain."),
+    Status.EXCEPTION: ("exception", "fun or bc raised an exception ({detail}). Try: fix the function, or "
+                       "keep the iterates in its domain with a better guess or more nodes."),
 }
+#: status -> name (``"converged"``, ``"max_iter"``, ...), the ``status_name`` of a result
 STATUS_NAMES = {k: v[0] for k, v in MESSAGES.items()}
 
 
@@ -57,9 +103,12 @@ class BVPResult(OptimizeResult):
     p : (k,) ndarray or None
         Unknown parameters.
     status : int
-        See :data:`MESSAGES`: 0 converged, 1 max_iter, 2 singular Jacobian, 3 no
-        progress, 4 integration failed, 5 non-finite values, 6 exception in fun/bc,
-        7 max_nodes.
+        A :class:`Status` value (see :data:`MESSAGES`), scipy's 0-3: 0 converged,
+        1 maximum number of nodes exceeded, 2 singular Jacobian, 3 boundary
+        conditions not satisfied; then 4 max_iter, 5 no progress, 6 integration
+        failed, 7 non-finite values, 8 exception in fun/bc.
+    status_name : str
+        Its name, ``STATUS_NAMES[status]``.
     message : str
         What happened and what to try.
     success : bool
@@ -81,6 +130,10 @@ class BVPResult(OptimizeResult):
         not run): ``methods``, ``nodes``, ``refine``, ``rtol``, ``attempts`` (one dict
         per root method: ``method``, ``status``, ``niter``, ``nfev``, ``polish``),
         ``success``.
+    rms_residuals : (m - 1,) ndarray
+        scipy's measure of accuracy: on each interval of ``x`` the RMS of the
+        relative residual ``(sol(x, 1) - f) / (1 + |f|)`` of the dense output
+        (5-point Lobatto quadrature, normalized by the interval length).
     switch_points : (n_switch,) ndarray
         Multi-arc problems: the switching points.
     """
@@ -89,15 +142,22 @@ class BVPResult(OptimizeResult):
 class DenseSolution:
     """Piecewise order-7 interpolant over all integrator steps of all segments.
 
+    ``sol(x)`` is the state, ``sol(x, 1)`` its derivative in x (scipy's ``nu``).
+    Inside the interval the step starting at or before ``x`` is used, so
+    ``sol(x_i) = y_i`` at every node; at the last node the node state itself
+    (``end``), which differs from the flow of the last segment by its defect.
+
     Parameters
     ----------
     x : (m,) ndarray
         Nodes.
     dense : shooting.engine._rk.DenseSegments
         Per-step interpolants in normalized segment time.
+    end : tuple of two (n,) ndarrays, optional
+        State and slope at ``x[-1]`` (the last node and ``fun`` there).
     """
 
-    def __init__(self, x, dense):
+    def __init__(self, x, dense, end=None):
         self.x = np.asarray(x, float)
         self.dense = dense
         self.h = np.diff(self.x)
@@ -105,8 +165,11 @@ class DenseSolution:
         order = np.lexsort((dense.tau0, dense.seg))
         self._xl = xl[order]
         self._order = order
+        self.end = end
 
-    def __call__(self, x):
+    def __call__(self, x, nu=0):
+        if nu not in (0, 1):
+            raise ValueError(f"nu must be 0 or 1, got {nu!r}")
         xq = np.asarray(x, float)
         scalar = xq.ndim == 0
         xs = np.atleast_1d(xq).ravel()
@@ -117,7 +180,14 @@ class DenseSolution:
         h = self.h[seg]
         tau = np.where(h != 0, (xs - self.x[seg]) / np.where(h != 0, h, 1.0), 0.0)
         s = (tau - d.tau0[k]) / d.dtau[k]
-        y = d.evaluate(k, s).T
+        if nu == 0:
+            y = d.evaluate(k, s).T
+        else:
+            y = (d.derivative(k, s) / (d.dtau[k] * h)[:, None]).T
+        if self.end is not None:
+            at_end = xs == self.x[-1]
+            if np.any(at_end):
+                y[:, at_end] = self.end[nu][:, None]
         return y[:, 0] if scalar else y
 
 
@@ -129,5 +199,5 @@ class NodeInterpolant:
 
         self._s = CubicHermiteSpline(x, y, yp, axis=1)
 
-    def __call__(self, x):
-        return self._s(x)
+    def __call__(self, x, nu=0):
+        return self._s(x, nu)

@@ -105,6 +105,25 @@ class DenseSegments:
             y *= s if i % 2 == 0 else 1.0 - s
         return y + self.y0[k]
 
+    def derivative(self, k, s):
+        """``d y / d s`` at local coordinate ``s`` in ``[0, 1]`` of steps ``k``; returns (len(k), n).
+
+        The product rule applied to the nested form of :meth:`evaluate`; divide by
+        the step length (in x) for the derivative in x.
+        """
+        s = s[:, None]
+        y = np.zeros((len(k), self.F.shape[2]))
+        dy = np.zeros_like(y)
+        for i, f in enumerate(self.F[::-1, k]):
+            y += f
+            if i % 2 == 0:
+                dy = dy * s + y
+                y *= s
+            else:
+                dy = dy * (1.0 - s) - y
+                y *= 1.0 - s
+        return dy
+
 
 def _rms(v):
     return np.sqrt(np.mean(v * v, axis=1))
@@ -124,7 +143,11 @@ def initial_steps(rhs, z0, k0, n_err, rtol, atol):
     d2 = _rms((f1 - f0) / scale) / h0
     dmax = np.maximum(d1, d2)
     h1 = np.where(dmax <= 1e-15, np.maximum(1e-6, h0 * 1e-3), (0.01 / np.maximum(dmax, 1e-300)) ** (1.0 / 8.0))
-    return np.minimum(np.minimum(100 * h0, h1), 1.0)
+    h = np.minimum(np.minimum(100 * h0, h1), 1.0)
+    # a state at rest (zero state and slope, unchanged after the trial step): the whole
+    # segment; the error control rejects the step if the segment does not stay at rest
+    at_rest = (d0 < 1e-5) & (d1 < 1e-5) & (dmax <= 1e-15)
+    return np.where(at_rest, 1.0, h)
 
 
 def _error_norm(K, dtau, y_old, y_new, n_err, rtol, atol):

@@ -180,6 +180,7 @@ class Shooting:
         self.rtol, self.atol, self.max_steps = rtol, atol, max_steps
         self.warm = None  # per-segment warm-start steps
         self.step_cap = None  # a lower step limit for trial evaluations
+        self.start_projection = None  # (n, n): a segment starting at x = a starts from B y (singular term)
 
     # -- layout -------------------------------------------------------------
     @property
@@ -195,6 +196,7 @@ class Shooting:
 
     def with_geometry(self, geom):
         new = Shooting(self.model, self.bc, geom, self.n, self.k, self.rtol, self.atol, self.max_steps)
+        new.start_projection = self.start_projection
         return new
 
     # -- integration --------------------------------------------------------
@@ -230,9 +232,16 @@ class Shooting:
         n, k = self.n, self.k
         M = y0.shape[0]
         h = x1 - x0
+        B = self.start_projection
+        at_a = np.flatnonzero(x0 == self.geom.a) if B is not None else ()
+        if len(at_a):  # the regularity condition S y(a) = 0 of a singular term
+            y0 = np.array(y0, float)
+            y0[at_a] = y0[at_a] @ B.T
         if sens:
             S0 = np.zeros((M, n, n + k))
             S0[:, np.arange(n), np.arange(n)] = 1.0
+            if len(at_a):
+                S0[at_a, :, :n] = B
             Z0 = np.concatenate([y0, S0.reshape(M, -1)], axis=1)
         else:
             Z0 = np.array(y0, float)

@@ -8,6 +8,12 @@ converged point; easy solves let the step grow.  The same helper continues a
 smoothing parameter toward the exact problem, e.g. ``eps`` of a relaxed
 bang-bang control ``u = tanh(-lam_V / eps)`` from 1 down to 1e-6 with
 ``scale="log"``, seeding each solve with the smoother one.
+
+Hooks for problem-specific paths: ``accept(lam, result)`` rejects a converged step (it then
+counts as a failure, e.g. one that needed too many iterations), ``step_rule(h, h_eff, result)``
+replaces the step adaptation, ``callback(lam, result)`` returning True stops the path (e.g. at a
+sign change of a monitored quantity), and ``skip_start=True`` takes ``guess`` as the converged
+result at ``start`` (no first solve).
 """
 from __future__ import annotations
 
@@ -24,6 +30,7 @@ CONTINUATION_MESSAGES = {
        "better-conditioned formulation (more nodes, a smoothing parameter), or a different path.",
     2: "max_solves reached at lam = {lam:.6g} (last converged). Try: a larger max_solves or max_step.",
     3: "The first solve (lam = {lam:.6g}) failed: {message} Try: a better initial guess or another start value.",
+    4: "Stopped by the callback at lam = {lam:.6g} (last converged).",
 }
 
 
@@ -33,7 +40,7 @@ class Seed(OptimizeResult):
     For the first solve it wraps the user's ``guess``; afterwards the last
     converged result, or with ``predictor="secant"`` its linear extrapolation
     (``y`` at the last result's nodes, ``p``) with ``result`` the last converged
-    result itself.
+    result itself.  ``first`` is True for the solve at ``start``.
     """
 
 
@@ -52,7 +59,7 @@ class ContinuationResult(OptimizeResult):
         The last converged parameter value (nan if none).
     status : int
         0 reached ``stop``, 1 step below ``min_step``, 2 ``max_solves``
-        reached, 3 the first solve failed.
+        reached, 3 the first solve failed, 4 stopped by ``callback``.
     success : bool
     message : str
     nsolve, nfail : int
@@ -60,14 +67,27 @@ class ContinuationResult(OptimizeResult):
     """
 
 
-def _seed(obj, result=None):
+def _seed(obj, result=None, first=False):
     if isinstance(obj, dict):
         s = Seed(obj)
     else:
         s = Seed(x=getattr(obj, "x", None), y=getattr(obj, "y", None), p=getattr(obj, "p", None),
                  sol=getattr(obj, "sol", None))
     s.result = obj if result is None else result
+    s.first = first
     return s
+
+
+def _default_step_rule(grow, easy_iterations):
+    """Grow the step after an easy solve (``niter <= easy_iterations``), halve the step
+    taken after a failure."""
+
+    def rule(h, h_eff, res):
+        if not res.success:
+            return 0.5 * h_eff
+        return h * grow if getattr(res, "niter", easy_iterations) <= easy_iterations else h
+
+    return rule
 
 
 def _extrapolate(prev, last, r):
@@ -87,7 +107,8 @@ def _extrapolate(prev, last, r):
 
 
 def continuation(solve, start, stop, guess, *, step=None, min_step=None, max_step=None, grow=2.0,
-                 easy_iterations=6, max_solves=200, scale="linear", predictor="secant", callback=None):
+                 easy_iterations=6, max_solves=200, scale="linear", predictor="secant", callback=None,
+                 accept=None, step_rule=None, skip_start=False):
     """Continue ``solve`` in a parameter from ``start`` to ``stop``.
 
     Parameters
@@ -114,7 +135,20 @@ def continuation(solve, start, stop, guess, *, step=None, min_step=None, max_ste
     predictor : {"secant", "none"}
         Seed each solve with the linear extrapolation of the last two results.
     callback : callable, optional
-        ``callback(lam, result)`` after every converged solve.
+        ``callback(lam, result)`` after every accepted solve; a return value of True stops
+        the path there (status 4).
+    accept : callable, optional
+        ``accept(lam, result) -> bool`` for a converged result; a rejected one counts as a
+        failed solve (the step shrinks).  Default: every converged result is accepted.
+    step_rule : callable, optional
+        ``step_rule(h, h_eff, result) -> h_new``: the next step after an attempt (``h`` the
+        current step, ``h_eff`` the step just tried, at most the remaining distance;
+        ``result.success`` is False for a failed or rejected solve), then clipped to
+        ``max_step``.  Default: ``grow`` times ``h`` after an easy solve, ``h`` after another
+        converged one, ``h_eff / 2`` after a failure.
+    skip_start : bool
+        ``guess`` is already the converged result at ``start``: it is taken as the first
+        point without a solve (``callback`` is not called for it).
 
     Returns
     -------
@@ -137,21 +171,23 @@ def continuation(solve, start, stop, guess, *, step=None, min_step=None, max_ste
         raise InputError("step/min_step/max_step", f"got {h}, {hmin}, {hmax}",
                          "0 < min_step <= step, max_step >= min_step")
 
+    rule = step_rule if step_rule is not None else _default_step_rule(grow, easy_iterations)
     out = ContinuationResult(lam_values=[], results=[], last=None, lam=float("nan"), nsolve=0, nfail=0)
-    res = solve(inv(s0), _seed(guess))
-    out.nsolve += 1
-    if not res.success:
-        out.update(status=3, success=False, nfail=1,
-                   message=CONTINUATION_MESSAGES[3].format(lam=inv(s0), message=getattr(res, "message", "")),
-                   last_failure=res)
-        return out
+    if skip_start:
+        res = guess
+    else:
+        res = solve(inv(s0), _seed(guess, first=True))
+        out.nsolve += 1
+        if not res.success:
+            out.update(status=3, success=False, nfail=1,
+                       message=CONTINUATION_MESSAGES[3].format(lam=inv(s0), message=getattr(res, "message", "")),
+                       last_failure=res)
+            return out
     out.lam_values.append(inv(s0))
     out.results.append(res)
-    if callback is not None:
-        callback(inv(s0), res)
     s, last, prev, h_prev = s0, res, None, None
-    status = 0
-    while direction * (s1 - s) > 1e-12 * max(1.0, span):
+    status = 4 if (not skip_start and callback is not None and callback(inv(s0), res)) else 0
+    while status == 0 and direction * (s1 - s) > 1e-12 * max(1.0, span):
         if out.nsolve >= max_solves:
             status = 2
             break
@@ -165,21 +201,30 @@ def continuation(solve, start, stop, guess, *, step=None, min_step=None, max_ste
             seed = _seed(last)
         res = solve(inv(s_new), seed)
         out.nsolve += 1
-        if res.success:
+        ok = bool(res.success) and (accept is None or bool(accept(inv(s_new), res)))
+        h = min(hmax, rule(h, h_eff, res if ok or not res.success else _Rejected(res)))
+        if ok:
             prev, last, h_prev, s = last, res, h_eff, s_new
             out.lam_values.append(inv(s))
             out.results.append(res)
-            if callback is not None:
-                callback(inv(s), res)
-            if getattr(res, "niter", easy_iterations) <= easy_iterations:
-                h = min(hmax, h * grow)
+            if callback is not None and callback(inv(s), res):
+                status = 4
             continue
         out.nfail += 1
         out.last_failure = res
-        h = 0.5 * h_eff
         if h < hmin:
             status = 1
             break
-    out.update(status=status, success=status == 0, last=last, lam=inv(s),
+    out.update(status=status, success=status in (0, 4), last=last, lam=inv(s),
                message=CONTINUATION_MESSAGES[status].format(lam=inv(s)))
     return out
+
+
+class _Rejected:
+    """A converged result that ``accept`` rejected, seen by the step rule as a failure."""
+
+    success = False
+
+    def __init__(self, res):
+        self.result = res
+        self.niter = getattr(res, "niter", None)

@@ -28,14 +28,18 @@ Periodic orbits of autonomous systems
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..errors import InputError
 from ._model import fd_jacobian
+from ._recording import LEGACY_KEYWORDS, resolve_telemetry
 from ._result import BVPResult
 from .solver import solve_bvp
 
-__all__ = ["time_scaled", "solve_periodic", "phase_condition"]
+__all__ = ["time_scaled", "solve_periodic", "phase_condition", "monodromy", "floquet_multipliers"]
+
 
 
 def time_scaled(fun, fun_jac=None, *, t0=0.0, autonomous=True, p_free=None, dt=1e-6):
@@ -170,7 +174,8 @@ def solve_periodic(fun, x, y, p=None, *, fun_jac=None, phase=None, bc=None, bc_j
         Not used (the boundary conditions are differentiated numerically).
     **options
         Passed to :func:`~shooting.engine.solve_bvp` (``tol``, ``rtol``,
-        ``method``, ``sinks``, ...).
+        ``method``, ``sinks``, ``telemetry``, ...); the telemetry's ``problem``
+        gets ``periodic`` and ``period_guess``.
 
     Returns
     -------
@@ -213,12 +218,84 @@ def solve_periodic(fun, x, y, p=None, *, fun_jac=None, phase=None, bc=None, bc_j
         return np.concatenate([ya - yb, [c(ya, q[:-1])], extra])
 
     tau = (x - t0) / T0
-    options.setdefault("name", getattr(fun, "__name__", "periodic"))
-    info = dict(options.pop("problem_info", None) or {})
-    info.update(periodic=True, period_guess=T0)
+    telemetry = _periodic_telemetry(fun, T0, options)
     res = solve_bvp(fun_s, bc_s, tau, y, np.concatenate([pu, [T0]]), fun_jac=jac_s,
-                    problem_info=info, **options)
-    return _to_physical(res, t0, n, k)
+                    telemetry=telemetry, **options)
+    out = _to_physical(res, t0, n, k)
+    out.monodromy = out.floquet_multipliers = None
+    if out.success:
+        rtol = options.get("rtol")
+        M = monodromy(fun, out.x, out.y, out.p, fun_jac=fun_jac, rtol=1e-10 if rtol is None else rtol,
+                      atol=options.get("atol"))
+        out.monodromy = M
+        out.floquet_multipliers = floquet_multipliers(M)
+    return out
+
+
+def monodromy(fun, x, y, p=None, *, fun_jac=None, rtol=1e-10, atol=None):
+    """The monodromy matrix of a periodic orbit: the state-transition matrix over one period.
+
+    The product ``Phi_{m-2} ... Phi_1 Phi_0`` of the transition matrices of the
+    segments between the nodes ``x`` of the orbit, each from the variational
+    equations ``Phi' = f_y Phi`` integrated with the state from the node state
+    (all segments in lockstep, short segments: no growth over a whole period).
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(t, y[, p])`` in physical time, vectorized (n, M) -> (n, M).
+    x : (m,) ndarray
+        Nodes spanning one period, ``x[-1] - x[0] = T``.
+    y : (n, m) ndarray
+        The orbit's states at the nodes.
+    p : (k,) ndarray, optional
+        Parameters of ``fun``.
+    fun_jac : callable, optional
+        ``df_dy`` (n, n, M) (and ``df_dp`` with parameters); default central differences.
+    rtol, atol : float
+        Integrator tolerances (``atol`` default ``1e-2 rtol``).
+
+    Returns
+    -------
+    M : (n, n) ndarray
+    """
+    from ._model import UserModel
+    from ._shooting import Geometry, Shooting
+
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    n = y.shape[0]
+    pu = np.zeros(0) if p is None else np.asarray(p, float).ravel()
+    model = UserModel(fun, fun_jac, n, pu.size)
+    sh = Shooting(model, None, Geometry.single(x), n, pu.size, rtol, 1e-2 * rtol if atol is None else atol)
+    with np.errstate(all="ignore"):
+        res = sh.flow(y[:, :-1].T, x[:-1], x[1:], pu, np.zeros(x.size - 1, int), sens=True)
+    if res.failure:
+        raise RuntimeError("monodromy: the integration of the orbit failed")
+    Phi = res.z[:, n:].reshape(x.size - 1, n, n + pu.size)[:, :, :n]
+    M = np.identity(n)
+    for P in Phi:
+        M = P @ M
+    return M
+
+
+def floquet_multipliers(M):
+    """The eigenvalues of the monodromy matrix ``M``, largest modulus first, (n,) complex.
+
+    An autonomous orbit has the trivial multiplier 1 (time shifts); it is
+    orbitally stable when the others lie inside the unit circle.
+    """
+    mu = np.linalg.eigvals(np.asarray(M, float))
+    return mu[np.argsort(-np.abs(mu), kind="stable")]
+
+
+def _periodic_telemetry(fun, T0, options):
+    """The caller's telemetry (``telemetry``, ``sinks`` or the deprecated keywords, taken out of
+    ``options``), named after ``fun`` by default, its problem marked periodic with the period guess."""
+    legacy = {kw: options.pop(kw) for kw in LEGACY_KEYWORDS if kw in options}
+    tel = resolve_telemetry(options.pop("telemetry", None), options.pop("sinks", None), legacy)
+    problem = {**(tel.problem or {}), "periodic": True, "period_guess": T0}
+    return replace(tel, name=tel.name or getattr(fun, "__name__", "periodic"), problem=problem)
 
 
 def _to_physical(res, t0, n, k):
@@ -226,7 +303,7 @@ def _to_physical(res, t0, n, k):
     T = float(res.p[-1])
     out = BVPResult(dict(res))
     sol_s = res.sol
-    out.sol = lambda t: sol_s((np.asarray(t, float) - t0) / T)
+    out.sol = lambda t, nu=0: sol_s((np.asarray(t, float) - t0) / T, nu) / T ** nu
     out.x = t0 + T * res.x
     out.yp = res.yp / T
     out.period = T

@@ -1,9 +1,10 @@
-"""The vehicle and flight model of the paper (Eqs. 24-40) with the choices of MODEL.md.
+"""The vehicle and flight model of the paper (Eqs. 24-40) with the choices of docs/model.md.
 
-Modules: ``atmosphere`` (U.S. Standard Atmosphere 1976), ``config`` (:class:`ModelConfig`),
-``vehicle`` (aerodynamic, scramjet, heating and fuel-flow fits), ``dynamics`` (equations of
-motion in range, inverse dynamics of a prescribed altitude profile), ``steady`` (trim and
-steady-state cruise optima).
+Modules: ``atmosphere`` (U.S. Standard Atmosphere 1976), ``smooth_atmosphere`` (its C-infinity
+fit for the exact TPBVP), ``config`` (:class:`ModelConfig`), ``vehicle`` (aerodynamic, scramjet,
+heating and fuel-flow fits), ``dynamics`` (equations of motion in range, inverse dynamics of a
+prescribed altitude profile), ``energy`` (specific energy and K.E./P.E. under the configured
+gravity law), ``steady`` (trim and steady-state cruise optima).
 """
 from . import atmosphere
 from .config import DEFAULT, ModelConfig, VehicleConstants

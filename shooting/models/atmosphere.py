@@ -3,7 +3,7 @@
 The seven layers of the 1976 standard below 86 km are defined in geopotential
 altitude ``H``; the geometric altitude ``h`` is converted with
 ``H = r0 * h / (r0 + h)``, r0 = 6,356,766 m (the standard's effective Earth
-radius), unless ``geopotential=False`` (then ``H = h``; a MODEL.md alternative).
+radius), unless ``geopotential=False`` (then ``H = h``; docs/model.md, "Atmosphere").
 
 Every function accepts scalars or numpy arrays.  Complex input is accepted
 (the layer is chosen by the real part), so that complex-step derivatives pass

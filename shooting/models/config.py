@@ -1,8 +1,8 @@
-"""The model configuration: every modelling choice of MODEL.md as a named option.
+"""The model configuration: every modelling choice of docs/model.md as a named option.
 
 A :class:`ModelConfig` is immutable, printable (``str(cfg)`` gives a table) and
 serializable (``cfg.as_dict()``); every output of the package records it.
-Defaults are those of ``MODEL.md`` ("Defaults" table); each alternative is kept
+Defaults are those of ``docs/model.md`` (section "Defaults"); each alternative is kept
 so that a user can switch it and see the effect.
 """
 from __future__ import annotations
@@ -37,13 +37,13 @@ _CHOICES = {
 
 @dataclass(frozen=True)
 class ModelConfig:
-    """Model options (MODEL.md).  All SI.
+    """Model options (docs/model.md, "Defaults": one section per option).  All SI.
 
     Attributes
     ----------
     isp_s : float
         Specific impulse, constant (s).  Not given in the paper; 1680 s is backed
-        out of the steady-state rows (MODEL.md).
+        out of the steady-state rows (docs/model.md, "Specific impulse").
     g0_m_s2 : float
         Standard gravity; used in the fuel flow (Eqs. 27, 39, 40), the load factor (Eq. 37) and
         as the surface value of the gravity law.

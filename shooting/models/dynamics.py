@@ -2,8 +2,9 @@
 
 Flight in a vertical plane over a non-rotating spherical Earth, range r (m) as the
 independent variable.  The paper's state is (h, M, gamma, m); internally the speed V
-(m/s) is used, with M = V / a(h) (MODEL.md item 6: V is the better state for the exact
-TPBVP).  Controls: angle of attack alpha (degrees in the fits) and throttle s in [0, 1].
+(m/s) is used, with M = V / a(h) (docs/model.md, "The standard atmosphere has kinks": V is
+the better state for the exact TPBVP).  Controls: angle of attack alpha (degrees in the
+fits) and throttle s in [0, 1].
 
 All functions are vectorized and complex-safe.
 """

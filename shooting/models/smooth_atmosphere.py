@@ -1,9 +1,10 @@
 """A C-infinity smooth fit of the U.S. Standard Atmosphere 1976 for the exact TPBVP.
 
 The 1976 standard is piecewise linear in temperature against geopotential altitude H, so
-dT/dH, d(rho)/dh and d(a)/dh jump at the layer boundaries (MODEL.md item 6; 47 and 51 km
-geopotential lie inside the cruise band).  The costate equations of the exact TPBVP
-contain these derivatives, so they need an atmosphere that is at least C^2.
+dT/dH, d(rho)/dh and d(a)/dh jump at the layer boundaries (docs/model.md, "The standard
+atmosphere has kinks"; 47 and 51 km geopotential lie inside the cruise band).  The costate
+equations of the exact TPBVP contain these derivatives, so they need an atmosphere that is
+at least C^2.
 
 The fit keeps the physics of the standard and only rounds its corners:
 

@@ -10,9 +10,9 @@ so that L(alpha) + D(alpha) tan(alpha) = m (g - V^2/(R0+h)) fixes alpha and then
 s = D / (q C_T,max A_e cos alpha).  The fuel per range is Eq. (40).  A trim with s > 1
 (or no solution) is infeasible and reported as such, never as a number.
 
-MODEL.md item 1: with constant I_sp the steady fuel per range falls monotonically with
-Mach (centrifugal relief), so there is no interior optimum in Mach: optimizations over
-Mach take an explicit envelope and report the active bound.
+docs/model.md, "No interior steady optimum in Mach": with constant I_sp the steady fuel per
+range falls monotonically with Mach (centrifugal relief), so there is no interior optimum in
+Mach: optimizations over Mach take an explicit envelope and report the active bound.
 """
 from __future__ import annotations
 
@@ -196,8 +196,8 @@ def optimize_envelope(cfg: ModelConfig = DEFAULT, mass_kg=None, mach_bounds=DEFA
                       h_bounds_m=DEFAULT_H_BOUNDS_M) -> SteadyOptimum:
     """(h, M) steady-cruise optimum over an explicit envelope, reporting active bounds.
 
-    MODEL.md item 1: this model has no interior optimum in Mach, so expect the upper Mach
-    bound to be active; the message says so.
+    docs/model.md, "No interior steady optimum in Mach": this model has no interior optimum in
+    Mach, so expect the upper Mach bound to be active; the message says so.
     """
     check_range("mach_bounds", np.array(mach_bounds), cfg.vehicle.mach_min, 40.0)
     res = minimize_scalar(lambda M: optimal_altitude(M, cfg, mass_kg, h_bounds_m).fuel_per_range_kg_m,
@@ -209,7 +209,8 @@ def optimize_envelope(cfg: ModelConfig = DEFAULT, mass_kg=None, mach_bounds=DEFA
         if cand.fuel_per_range_kg_m <= best.fuel_per_range_kg_m:
             best = cand
     act = _active(best.mach, mach_bounds, "mach", 1e-4) + best.active_bounds
-    msg = ("; ".join(act) + " (no interior optimum in Mach: J_ss falls with Mach, MODEL.md item 1)"
+    msg = ("; ".join(act) + " (no interior optimum in Mach: J_ss falls with Mach; docs/model.md, "
+                            "\"No interior steady optimum in Mach\")"
            if any(a.startswith("mach") for a in act) else "interior optimum")
     return SteadyOptimum(best.h_m, best.mach, best.fuel_per_range_kg_m, best.trim, act,
                          tuple(h_bounds_m), tuple(mach_bounds), msg)

@@ -1,8 +1,9 @@
 """Modified HL-20 aerodynamics, scramjet, gravity, load factor, heating, fuel flow.
 
 Curve fits of Chuang and Morimoto as printed in the paper, Eqs. (28)-(40).  The fits
-take the angle of attack in **degrees** (MODEL.md: only degrees reproduce the paper's
-L/D = 4.18 at alpha = 5.36 deg, M = 14.419); sin/cos take radians.  Every function
+take the angle of attack in **degrees** (docs/model.md, "Angle of attack in degrees": only
+degrees reproduce the paper's L/D = 4.18 at alpha = 5.36 deg, M = 14.419); sin/cos take
+radians.  Every function
 is vectorized (scalars or arrays, broadcast) and complex-safe (complex-step
 derivatives pass through).
 """
@@ -50,7 +51,7 @@ def thrust_coefficient_max(mach, alpha_deg, cfg: ModelConfig = DEFAULT):
 
     ``15 (alpha+5)^0.25 / M^1.15 * exp(-(M^0.08/200) [(alpha+5) - 35/M^0.6]^2)`` with the
     default ``thrust_prefactor="exponent"``; ``15 (alpha+5) 0.25 / M^1.15 * exp(...)`` with
-    ``"factor"`` (MODEL.md).  Requires alpha > -5 deg.
+    ``"factor"`` (docs/model.md, "Eq. (35) prefactor").  Requires alpha > -5 deg.
     """
     ap5 = alpha_deg + 5.0
     if cfg.thrust_prefactor == "exponent":
@@ -116,8 +117,8 @@ def load_factor(T_N, D_N, L_N, alpha_deg, mass_kg, cfg: ModelConfig = DEFAULT):
 def heating_rate_W_cm2(rho, V):
     """Stagnation heating rate, 10-cm nose, Eq. (38): 5.188e-8 rho^0.5 V^3 (W/cm^2).
 
-    rho in kg/m^3, V in m/s (MODEL.md: reproduces 320 and 301 W/cm^2 at the paper's
-    steady points).
+    rho in kg/m^3, V in m/s (docs/model.md, "Heating rate": reproduces 320 and 301 W/cm^2 at
+    the paper's steady points).
     """
     return 5.188e-8 * np.sqrt(rho) * V ** 3
 

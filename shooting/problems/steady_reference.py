@@ -16,7 +16,7 @@ from .paper import STEADY_TEXT, TABLE5
 
 __all__ = ["steady_reference", "STEADY_TOLERANCES"]
 
-#: Tolerances of the comparison with the paper (issue 2): alpha absolute (deg), L/D relative,
+#: Tolerances of the comparison with the paper's steady points: alpha absolute (deg), L/D relative,
 #: heating relative, optimal altitude absolute (m).  J_ss is compared without a pass/fail bound
 #: (I_sp is backed out of it).
 STEADY_TOLERANCES = dict(alpha_deg=0.3, lift_to_drag_rel=0.005, heating_rel=0.10, h_opt_m=800.0)

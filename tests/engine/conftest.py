@@ -1,5 +1,4 @@
 """Shared fixtures of the engine tests: a recording telemetry sink."""
-import numpy as np
 import pytest
 
 from engine_support import RecordingSink  # noqa: F401 (used by the fixture)

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from shooting.engine import examples as ex
 from shooting.engine import solve_bvp
 
+import engine_problems as ex
 from engine_support import max_error
 
 EXACT = [ex.linear_sin, ex.sturm_liouville, lambda: ex.bratu(1.0), lambda: ex.bratu(3.0), ex.nonlinear_bc]

@@ -2,9 +2,10 @@
 import numpy as np
 import pytest
 
-from shooting.engine import MESSAGES, examples as ex
-from shooting.engine import solve_bvp
+from shooting.engine import MESSAGES, Status, solve_bvp
 from shooting.errors import InputError
+
+import engine_problems as ex
 
 
 def _harmonic(x, y):
@@ -16,14 +17,14 @@ def test_singular_problem_reports_singular_jacobian():
     x = np.linspace(0, np.pi, 6)
     res = solve_bvp(_harmonic, lambda ya, yb: np.array([ya[0], yb[0] - 1.0]), x, np.zeros((2, 6)))
     assert not res.success
-    assert res.status == 2
+    assert res.status == Status.SINGULAR
     assert "singular" in res.message.lower() and "Try" in res.message
 
 
 def test_max_iter_status():
     pr = ex.kepler(0.5)
     res = solve_bvp(**pr.args(True), max_iter=2)
-    assert res.status == 1 and not res.success
+    assert res.status == Status.MAX_ITER and not res.success
     assert res.niter == 2
     assert "max_iter" in res.message
 
@@ -39,7 +40,7 @@ def test_exception_in_fun_returns_result():
 
     x = np.linspace(0, 1, 4)
     res = solve_bvp(fun, lambda ya, yb: np.array([ya[0], yb[0] - 1.0]), x, np.zeros((2, 4)))
-    assert res.status == 6 and not res.success
+    assert res.status == Status.EXCEPTION and not res.success
     assert "ZeroDivisionError" in res.message and "boom" in res.message
     assert callable(res.sol)
 
@@ -50,7 +51,7 @@ def test_nonfinite_values_status():
 
     x = np.linspace(0, 1, 4)
     res = solve_bvp(fun, lambda ya, yb: np.array([ya[0], yb[0] - 1.0]), x, np.zeros((2, 4)))
-    assert res.status == 5, res.message
+    assert res.status == Status.NONFINITE, res.message
 
 
 def test_blow_up_is_an_integration_failure():
@@ -58,7 +59,7 @@ def test_blow_up_is_an_integration_failure():
     x = np.array([0.0, 1.0])
     res = solve_bvp(lambda x, y: y ** 2, lambda ya, yb: np.array([ya[0] - 2.0]), x, np.full((1, 2), 2.0),
                     refine=False, max_steps=500)
-    assert res.status in (4, 5)
+    assert res.status in (Status.INTEGRATION_FAILED, Status.NONFINITE)
     assert not res.success
 
 
@@ -69,10 +70,10 @@ def test_blow_up_is_an_integration_failure():
     (dict(p=[[1.0]]), "p"),
     (dict(tol=-1.0), "tol"),
     (dict(tol="1e-6"), "tol"),
-    (dict(rtol=None), "rtol"),
+    (dict(rtol=-1.0), "rtol"),
     (dict(method="nope"), "method"),
     (dict(max_iter=0), "max_iter"),
-    (dict(S=np.eye(2)), "S"),
+    (dict(S=np.eye(3)), "S"),
 ])
 def test_invalid_input_raises(kwargs, field):
     args = dict(fun=_harmonic, bc=lambda ya, yb: np.array([ya[0], yb[0] - 1.0]),

@@ -2,10 +2,11 @@
 import numpy as np
 import pytest
 
-from shooting.engine import examples as ex
 from shooting.engine import solve_bvp
 from shooting.engine._model import BoundaryConditions, UserModel
 from shooting.engine._shooting import Geometry, Shooting
+
+import engine_problems as ex
 
 
 def _system(pr, jac, switches=None, rtol=1e-13):

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from shooting.engine import solve_bvp
-from shooting.engine.examples import Problem
 
+from engine_problems import Problem
 from test_jacobian import _system, fd_check
 
 

@@ -2,11 +2,12 @@
 import numpy as np
 import pytest
 
-from shooting.engine import examples as ex
-from shooting.engine import solve_bvp
+from shooting.engine import Status, solve_bvp
 from shooting.engine.continuation import continuation
 from shooting.engine.periodic import solve_periodic, time_scaled
 from shooting.errors import InputError
+
+import engine_problems as ex
 
 
 def vdp(mu):
@@ -200,7 +201,7 @@ def test_van_der_pol_mu5_from_the_mu1_cycle_like_scipy(jac):
 def test_fallback_disabled_keeps_the_failure():
     pr = ex.van_der_pol(5.0, m=20, guess_mu=1.0, period_guess=7.5)
     res = solve_bvp(**pr.args(True), max_iter=10, fallback=False)
-    assert not res.success and res.status == 1 and res.fallback is None
+    assert not res.success and res.status == Status.MAX_ITER and res.fallback is None
     assert res.niter == 10
 
 
@@ -208,7 +209,7 @@ def test_fallback_that_fails_reports_the_first_failure():
     # from T0 = 10 neither Newton nor hybr finds the mu = 5 cycle (scipy's solve_bvp neither)
     pr = ex.van_der_pol(5.0, m=20, guess_mu=1.0, period_guess=10.0)
     res = solve_bvp(**pr.args(True), max_iter=10)
-    assert not res.success and res.status == 1
+    assert not res.success and res.status == Status.MAX_ITER
     assert res.fallback["success"] is False and res.fallback["attempts"][0]["status"] != 0
     assert "fallback on 115 nodes: hybr" in res.message
     assert res.x.size < 115 and res.niter == 10  # the result is the default method's last iterate

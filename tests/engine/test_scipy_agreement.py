@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_bvp as scipy_solve_bvp
 
-from shooting.engine import examples as ex
 from shooting.engine import solve_bvp
+
+import engine_problems as ex
 
 
 @pytest.mark.parametrize("make", [lambda: ex.bratu(2.0), ex.sturm_liouville, ex.nonlinear_bc, ex.van_der_pol],

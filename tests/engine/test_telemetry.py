@@ -1,13 +1,15 @@
 """Telemetry events of solve_bvp, recorded by an in-test sink."""
 import numpy as np
 
-from shooting.engine import examples as ex
-from shooting.engine import solve_bvp
+from shooting.engine import Status, Telemetry, solve_bvp
+
+import engine_problems as ex
 
 
 def test_events_of_a_converged_solve(sink):
     pr = ex.van_der_pol(1.0)
-    res = solve_bvp(**pr.args(True), sinks=[sink], state_names=["x", "v"], name="vdp", trajectory=True)
+    res = solve_bvp(**pr.args(True), telemetry=Telemetry(sinks=[sink], state_names=["x", "v"], name="vdp",
+                                                          trajectory=True))
     kinds = [k for k, _ in sink.events]
     assert kinds[0] == "start" and kinds[-1] == "finish"
     assert kinds.count("start") == 1 and kinds.count("finish") == 1
@@ -41,11 +43,11 @@ def test_finish_on_failure(sink):
 
     x = np.linspace(0, 1, 3)
     res = solve_bvp(fun, lambda ya, yb: np.array([ya[0], yb[0]]), x, np.zeros((2, 3)), sinks=sink)
-    assert res.status == 6
+    assert res.status == Status.EXCEPTION
     kinds = [k for k, _ in sink.events]
     assert kinds[0] == "start" and kinds[-1] == "finish"
     final = sink.of("finish")[0]
-    assert final["status"] == 6 and not final["success"] and "model exploded" in final["message"]
+    assert final["status"] == Status.EXCEPTION and not final["success"] and "model exploded" in final["message"]
 
 
 def test_several_sinks_get_the_same_stream(sink):

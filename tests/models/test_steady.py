@@ -58,7 +58,8 @@ def test_mass_varying_steady_cruise_lighter_is_cheaper():
 
 
 def test_no_interior_optimum_in_mach():
-    """MODEL.md item 1: J_ss falls with Mach; the envelope optimum sits on the Mach bound."""
+    """docs/model.md, "No interior steady optimum in Mach": J_ss falls with Mach; the envelope
+    optimum sits on the Mach bound."""
     cfg = ModelConfig()
     J = [optimal_altitude(M, cfg).fuel_per_range_kg_m for M in (10.0, 12.0, 14.0, 16.0)]
     assert np.all(np.diff(J) < 0)

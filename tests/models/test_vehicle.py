@@ -7,7 +7,8 @@ from shooting.models.config import ModelConfig
 
 
 def test_lift_to_drag_check_of_model_md():
-    # MODEL.md: alpha = 5.36 deg, M = 14.419 -> C_L = 0.0650, K = 1.788, C_D = 0.01556, L/D = 4.179
+    # docs/model.md, "Angle of attack in degrees": alpha = 5.36 deg, M = 14.419 -> C_L = 0.0650,
+    # K = 1.788, C_D = 0.01556, L/D = 4.179
     M, a = 14.419, 5.36
     CL = veh.lift_coefficient(M, a)
     CD = veh.drag_coefficient(M, a)

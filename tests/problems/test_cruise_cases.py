@@ -1,4 +1,4 @@
-"""Exact P2-P4 re-converged from stored solutions: necessary conditions and the results of issue 6.
+"""Exact P2-P4 re-converged from stored solutions: necessary conditions and the results of the exact TPBVP.
 
 The stored initial states come from the continuation routes of ``solve_case`` (P1 -> P2 -> P3 -> P4,
 about 30 s on 2 cores); ``polish`` re-converges them in a few Newton iterations.  Set
@@ -9,28 +9,28 @@ import os
 import numpy as np
 import pytest
 
-from shooting.problems.cruise_solve import polish, solve_case
+from shooting.problems.cruise import polish, solve_case
 
 #: summary()["restart"] and J of each converged case (default model)
 STORED = {
     "periodic-P2": dict(
-        restart=dict(y0=[3.901435749696015, 4.721285689941797, 0.171452811287096, -0.092232135133215, -4.488368669998256, -0.25395600703915105, 0.0, 0.0],
-                     p=[0.510709873876709, 0.26732002859875037],
-                     throttle=[1.0, 0.0], mean_mach=14.928485836690209, r_f_m=1194041.0,
+        restart=dict(y0=[3.9014357258795425, 4.721285969729168, 0.17145275975802532, -0.09223215255725842, -4.488368662362461, -0.2539560348181612, 0.0, 0.0],
+                     p=[0.510709858114401, 0.26731999840802834],
+                     throttle=[1.0, 0.0], mean_mach=14.928486597849313, r_f_m=1194041.0,
                      phase='switch'),
-        J_kg_m=0.0016161081340909853),
+        J_kg_m=0.00161610793061793),
     "periodic-P3": dict(
-        restart=dict(y0=[3.920608629435804, 4.7398283364048375, 0.1500419541244745, 8.993, -0.09125554546762946, -4.385624824627972, -0.2514969402444339, 0.18903468819109367, 0.0, 0.0],
-                     p=[0.49858092459361475, 0.25866236913162133],
-                     throttle=[1.0, 0.0], mean_mach=14.970888456273478, r_f_m=1194041.0,
+        restart=dict(y0=[3.9206086282509722, 4.739828568633019, 0.1500418962501866, 8.993, -0.09125555854010277, -4.385624829001386, -0.2514969654769808, 0.18903466613669617, 0.0, 0.0],
+                     p=[0.49858090613741857, 0.25866234508408414],
+                     throttle=[1.0, 0.0], mean_mach=14.970889086632246, r_f_m=1194041.0,
                      phase='switch'),
-        J_kg_m=0.001585630417588318),
+        J_kg_m=0.0015856302545461632),
     "periodic-P4": dict(  # the minimum over r_f (1,153 km); the extremal at 1,428 km is a maximum
-        restart=dict(y0=[3.885040150684152, 4.844023743536336, 0.059874070402471405, 8.993, -0.10677279996635948, -4.540179218665658, -0.2820416049144139, 0.1784171140995095, 0.0, 0.0],
-                     p=[0.43476861590093335, 0.24131614528820308, 1.1532928502706725],
-                     throttle=[1.0, 0.0], mean_mach=15.251292831350854, r_f_m=1173225.9432166836,
+        restart=dict(y0=[3.8850401813256203, 4.844023772176126, 0.05987406337054696, 8.993, -0.10677279810482669, -4.540179173978741, -0.2820416042360127, 0.17841711222215365, 0.0, 0.0],
+                     p=[0.43476862310887116, 0.24131614429110712, 1.1532928615781066],
+                     throttle=[1.0, 0.0], mean_mach=15.251292907138229, r_f_m=1173225.9709238503,
                      phase='switch'),
-        J_kg_m=0.0015139935861599027),
+        J_kg_m=0.001513993567876422),
 }
 
 _SEEDS = {}
@@ -89,7 +89,7 @@ def test_routes_from_the_seeds_reach_the_stored_solutions():
 def test_p2_free_range_by_continuation_in_r_f():
     """P2 with r_f free: dJ/dr_f > 0 at the fixed r_f, so the continuation shortens the period
     until the transversality condition holds; J falls below the fixed-r_f optimum."""
-    from shooting.problems.cruise_solve import range_transversality, solve_free_range
+    from shooting.problems.cruise import range_transversality, solve_free_range
 
     fixed = polish("periodic-P2", STORED["periodic-P2"]["restart"], seed_cache=_SEEDS)
     R0 = range_transversality(fixed.ocp, fixed.y0, fixed.engine.y[:, -1], fixed.p)
@@ -106,15 +106,16 @@ def test_p2_free_range_by_continuation_in_r_f():
 
 
 def test_p2_not_worse_than_the_parameterized_optimum_in_one_model():
-    """Issue 6, item 7, in the smooth atmosphere: the parameterized P2 optimum (M0 held) re-optimized
+    """In the smooth atmosphere: the parameterized P2 optimum (M0 held) re-optimized
     there, the exact solution continued to its mean Mach: the optimum cannot lose."""
     from shooting.models.config import DEFAULT
-    from shooting.problems.cruise_solve import CASES, _compare_in_smooth_model
+    from shooting.problems.cruise import CASES
+    from shooting.problems.cruise.compare import compare_in_smooth_model
     from shooting.problems.parameterized import parameterized_optimum
 
     fixed = polish("periodic-P2", STORED["periodic-P2"]["restart"], seed_cache=_SEEDS)
     params76 = parameterized_optimum("P2", "fixed_M0")["params"]
-    d = _compare_in_smooth_model(CASES["periodic-P2"], DEFAULT, "fixed_M0", fixed.ocp, fixed.engine, "switch",
+    d = compare_in_smooth_model(CASES["periodic-P2"], DEFAULT, "fixed_M0", fixed.ocp, fixed.engine, "switch",
                                  1e-10, 30, params76)
     assert d["success"], d.get("message")
     assert d["mean_mach"] > fixed.mean_mach + 0.2  # the parameterized optimum flies faster than the seed
@@ -133,7 +134,7 @@ P4_MAXIMUM = dict(y0=[4.210989463082124, 4.8406363377843205, 0.06153206627842177
 def test_p4_second_order_condition_in_r_f(restart, kind):
     """The transversality condition holds at any stationary point of J(r_f): the fixed-r_f slopes on
     either side tell a minimum from a maximum."""
-    from shooting.problems.cruise_solve import r_f_second_order
+    from shooting.problems.cruise import r_f_second_order
 
     r = polish("periodic-P4", restart, seed_cache=_SEEDS)
     assert r.status == 0  # first-order conditions hold at both

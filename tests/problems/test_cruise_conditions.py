@@ -4,7 +4,7 @@ import pytest
 
 from shooting.models import ModelConfig
 from shooting.models.dynamics import eom_range_V
-from shooting.problems.cruise_tpbvp import CruiseOCP
+from shooting.problems.cruise import CruiseOCP
 
 
 def _states(ocp, K=7, seed=0):

@@ -4,7 +4,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from shooting.models.dynamics import eom_range_V
-from shooting.problems.cruise_solve import ke_pe_ratio, solve_case
+from shooting.models.energy import ke_pe_ratio
+from shooting.problems.cruise import solve_case
 
 
 @pytest.fixture(scope="module")
@@ -23,6 +24,14 @@ def test_glide_meets_end_conditions(p5):
     assert ke_pe_ratio(h["h_m"][-1], h["V_m_s"][-1], p5_cfg(p5)) == pytest.approx(ratio0, rel=1e-9)
     assert h["h_m"][0] == pytest.approx(sp["h_a_m"] + sp["h_b_m"] + sp["h_c_m"], rel=1e-12)
     assert h["h_m"][-1] == pytest.approx(np.exp(-sp["eta"]) * (sp["h_a_m"] + sp["h_b_m"]) + sp["h_c_m"], rel=1e-9)
+
+
+def test_glide_steady_reference_at_its_range_mean_mach(p5):
+    from shooting.problems.averages import range_mean
+
+    h = p5.histories
+    assert p5.mean_mach == pytest.approx(range_mean(h["r_m"], h["mach"]), abs=1e-12)
+    assert p5.steady["mach"] == p5.mean_mach
 
 
 def p5_cfg(res):

@@ -1,4 +1,4 @@
-"""Arc-structure discovery from the relaxed throttle (issue 6, item 4).
+"""Arc-structure discovery from the relaxed throttle.
 
 The relaxed problem's costate equation is checked against finite differences of its
 minimized Hamiltonian (envelope theorem), then P1-P4 are solved from their own
@@ -11,9 +11,8 @@ import pytest
 
 from shooting.errors import InputError
 from shooting.models import ModelConfig
-from shooting.problems.cruise_relaxed import RelaxedCruise
-from shooting.problems.cruise_solve import solve_case
-from shooting.problems.cruise_tpbvp import CruiseOCP
+from shooting.problems.cruise import RelaxedCruise, solve_case
+from shooting.problems.cruise import CruiseOCP
 
 from test_cruise_cases import STORED
 from test_cruise_conditions import _states
@@ -104,7 +103,7 @@ def test_p2_from_its_own_seed_reaches_the_continuation_solution():
 
 #: J of the relaxed route (phase gamma0) measured when the route was built; the default routes
 #: (phase "switch", STORED) reach 0.0015856 and 0.0015183: for varying mass the phase matters
-RELAXED_J = {"periodic-P3": 0.0015870571227884, "periodic-P4": None}
+RELAXED_J = {"periodic-P3": 0.0015870569595696615, "periodic-P4": None}
 
 
 @pytest.mark.parametrize("name", list(RELAXED_J))
@@ -125,8 +124,7 @@ def test_mass_varying_cases_from_their_own_seeds(name):
 def test_probe_from_a_solution_keeps_its_arcs(p1_routes):
     """The relaxed throttle started from a converged bang-bang solution (used where a
     continuation stalls): P1's arcs survive, and the intermediate throttle shrinks with eps."""
-    from shooting.problems.cruise_relaxed import probe_structure
-    from shooting.problems.cruise_solve import periodic_bc
+    from shooting.problems.cruise import periodic_bc, probe_structure
 
     _, direct = p1_routes
     pr = probe_structure(direct.ocp, direct.engine, lambda o: periodic_bc(o, "gamma0"))

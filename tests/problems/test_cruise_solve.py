@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from shooting.errors import InputError
-from shooting.problems.cruise_solve import CASES, integrate_solution, solve_case
+from shooting.problems.cruise import CASES, integrate_solution, solve_case
 
 _CACHE = {}
 
@@ -27,6 +27,19 @@ def test_p1_beats_the_parameterized_seed_and_steady(p1):
     assert p1.J_kg_m < p1.seed_J_kg_m  # ... the exact optimum beats its repaired version
     assert p1.J_kg_m < p1.J_ss_kg_m  # and steady cruise at the same mean Mach
     assert abs(p1.mean_mach - p1.seed["mean_mach"]) < 1e-12
+
+
+def test_p1_steady_reference_at_the_range_mean_mach(p1):
+    """Steady cruise is compared at the energy level the constraint holds (the range-mean Mach)."""
+    from shooting.problems.averages import range_mean
+
+    h = p1.histories
+    assert p1.steady["mach"] == pytest.approx(p1.mean_mach, abs=1e-9)
+    assert p1.checks["steady_mach_matches_mean_mach"]
+    assert range_mean(h["r_m"], h["mach"], h["arc"]) == pytest.approx(p1.mean_mach, abs=1e-8)
+    # the three arcs differ in length: the sample mean is a different (wrong) energy level
+    assert abs(np.mean(h["mach"]) - p1.mean_mach) > 1e-3
+    assert p1.savings_pct == pytest.approx(100.0 * (1.0 - p1.J_kg_m / p1.steady["J_ss_kg_m"]), rel=1e-12)
 
 
 def test_p1_necessary_conditions(p1):
@@ -82,11 +95,11 @@ def test_unknown_case_and_bad_phase():
 
 
 def test_p1_resolved_under_the_tabulated_1976_standard(p1):
-    """The smooth solution re-solved under the kinked US 1976 standard (issue 6, item 2)."""
-    from shooting.problems.cruise_solve import _us1976
+    """The smooth solution re-solved under the kinked US 1976 standard."""
+    from shooting.problems.cruise.compare import resolve_us1976
 
     r = p1  # adds the us1976 keys to the shared result
-    _us1976(r, r.ocp, None, r.engine, r.p, CASES["periodic-P1"], 1e-10, 40, None, "periodic-P1", 0)
+    resolve_us1976(r, r.ocp, r.engine, r.p, CASES["periodic-P1"], 1e-10, 40, None, "periodic-P1", 0)
     assert r.us1976["success"], r.us1976["message"]
     assert r.J_us1976_kg_m != r.J_kg_m  # a different model ...
     assert abs(r.J_us1976_kg_m / r.J_kg_m - 1) < 1e-4  # ... within 0.4 % of the smooth fit: J nearly equal

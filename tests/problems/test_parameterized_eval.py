@@ -5,7 +5,7 @@ import pytest
 from shooting.errors import InputError
 from shooting.models.config import ModelConfig
 from shooting.models.dynamics import inverse_dynamics, rates_on_profile
-from shooting.problems import param_eval as pe
+from shooting.problems import parameterized as pe
 from shooting.problems.cases import case_config
 from shooting.problems.paper import TABLE5
 from shooting.problems.profiles import harmonic_profile
@@ -81,8 +81,8 @@ def test_published_sets_nearly_periodic_and_J_close(case):
 
 
 def test_published_p5_violates_energy_ratio_and_loses_energy():
-    """MODEL.md item 3: the published P5 set misses K.E./P.E. equality by ~10 % and draws down
-    the initial energy, so its energy-corrected fuel is far above its J."""
+    """docs/model.md, "P5 is degenerate": the published P5 set misses K.E./P.E. equality by ~10 %
+    and draws down the initial energy, so its energy-corrected fuel is far above its J."""
     ev = pe.evaluate_batch(pe.published_params("P5"), "P5")
     assert ev.status[0] == 0
     assert 0.05 < ev.periodicity_defect[0] < 0.2

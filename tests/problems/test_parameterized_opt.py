@@ -13,7 +13,7 @@ from shooting.problems import parameterized as pz
 from shooting.problems.paper import TABLE5
 
 CASES = ["P1", "P2", "P3", "P4", "P5"]
-SEEDS = pz._load_seeds()
+SEEDS = pz.load_seeds()
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -141,15 +141,15 @@ def test_envelope_outside_model_range_is_input_error(bound):
 
 def test_kkt_of_non_finite_gradients_reports_failure(monkeypatch):
     """A point where the model gives NaN gradients yields an infinite KKT residual, no exception."""
-    from shooting.problems import param_opt
+    from shooting.problems.parameterized.problem import Problem
     p = SEEDS["P1"]["envelope"]
     env = pz.envelope_for("P1", p)
-    pb = param_opt._Problem("P1", p, pz.FREE["P1"], env, None, {}, 1e-5)
-    x = np.clip(pb.x_of(param_opt.as_params(p)[0]), 0.0, 1.0)
-    good = param_opt.kkt(pb, x)
+    pb = Problem("P1", p, pz.FREE["P1"], env, None, {}, 1e-5)
+    x = np.clip(pb.x_of(pz.as_params(p)[0]), 0.0, 1.0)
+    good = pz.kkt(pb, x)
     assert np.isfinite(good["residual"])
     monkeypatch.setattr(pb, "gradients", lambda x, D=None: np.full((4, x.size), np.nan))
-    bad = param_opt.kkt(pb, x)
+    bad = pz.kkt(pb, x)
     assert bad["residual"] == np.inf and not bad["sign_ok"]
 
 

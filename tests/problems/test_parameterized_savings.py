@@ -1,4 +1,4 @@
-"""The two savings references of Table 5 rows (issue 3, item 7)."""
+"""The two savings references of Table 5 rows (the paper's steady point, and steady cruise at the mean Mach)."""
 import pytest
 
 from shooting.models.steady import optimal_altitude, steady_cruise_mass_varying

@@ -9,7 +9,7 @@ from scipy.integrate import quad, solve_ivp
 
 from shooting.errors import InputError
 from shooting.problems import smd
-from shooting.problems.paper_smd import TABLE2, TABLE2_COST_RTOL
+from shooting.problems.smd.paper import TABLE2, TABLE2_COST_RTOL
 
 ZETA = 0.10
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from logging_tools import open_sinks
-from logging_tools.demo import solve_demo
 
+from demo_solver import solve_demo
 from telemetry_support import NAMES
 
 

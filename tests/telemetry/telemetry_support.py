@@ -9,10 +9,13 @@ from pathlib import Path
 NAMES = ["h_m", "V_m_s", "gamma_rad", "α_rad", "throttle", "m_kg"]  # unicode on purpose
 
 
+DEMO_SOLVER = Path(__file__).with_name("demo_solver.py")
+
+
 def demo_process(tmp_path, *extra):
-    """Start ``python -m logging_tools.demo`` writing to tmp_path; return (proc, mcap, rrd, ready)."""
+    """Start ``python demo_solver.py`` writing to tmp_path; return (proc, mcap, rrd, ready)."""
     mcap, rrd, ready = tmp_path / "run.mcap", tmp_path / "run.rrd", tmp_path / "ready"
-    cmd = [sys.executable, "-m", "logging_tools.demo", "--mcap", str(mcap), "--rrd", str(rrd),
+    cmd = [sys.executable, str(DEMO_SOLVER), "--mcap", str(mcap), "--rrd", str(rrd),
            "--ready-file", str(ready), *map(str, extra)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=str(tmp_path))

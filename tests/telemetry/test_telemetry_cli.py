@@ -10,7 +10,7 @@ import pytest
 
 from logging_tools import LogTee, NullSink, add_log_arguments, default_log_paths, load, open_sinks
 from shooting.cli import main
-from shooting.errors import InputError
+from logging_tools.errors import LogFileError
 
 from telemetry_support import NAMES
 
@@ -41,7 +41,7 @@ def test_open_sinks_kinds(tmp_path):
     assert (tmp_path / "deep/dir/a.mcap").stat().st_size > 0
     blocker = tmp_path / "file"
     blocker.write_text("")
-    with pytest.raises(InputError, match=r"^--rrd: cannot write"):
+    with pytest.raises(LogFileError, match=r"^--rrd: cannot write"):
         with open_sinks(mcap=tmp_path / "ok.mcap", rrd=blocker / "x.rrd"):
             pass
     assert load(tmp_path / "ok.mcap").complete  # the file opened first was finished

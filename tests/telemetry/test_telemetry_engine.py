@@ -1,4 +1,5 @@
-"""End to end: shooting.engine.solve_bvp(..., sinks=...) writes both files; replay agrees."""
+"""End to end: shooting.engine.solve_bvp(..., telemetry=Telemetry(sinks=...)) writes both files;
+replay agrees."""
 from __future__ import annotations
 
 import numpy as np
@@ -22,8 +23,9 @@ def _bc(ya, yb):
 
 def _solve(sink, **kw):
     x = np.linspace(0.0, L, 7)
-    return engine.solve_bvp(_bratu, _bc, x, np.zeros((2, x.size)), sinks=sink, trajectory=True,
-                            state_names=["u", "du_dx"], x_name="range_m", name="bratu", **kw)
+    telemetry = engine.Telemetry(sinks=sink, trajectory=True, state_names=["u", "du_dx"],
+                                 x_name="range_m", name="bratu")
+    return engine.solve_bvp(_bratu, _bc, x, np.zeros((2, x.size)), telemetry=telemetry, **kw)
 
 
 def test_solve_bvp_logs_replay_identically(tmp_path, rerun_cli):

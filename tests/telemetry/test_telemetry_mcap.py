@@ -11,10 +11,10 @@ from mcap.stream_reader import StreamReader
 
 import shooting
 from logging_tools import McapSink, load_mcap
-from logging_tools.demo import solve_demo
 from logging_tools.provenance import git_revision
 from logging_tools.schemas import TOPICS, validate
 
+from demo_solver import solve_demo
 from telemetry_support import NAMES
 
 
@@ -137,17 +137,17 @@ def test_truncated_file_is_read_to_the_last_complete_chunk(logged, tmp_path):
     assert rec.final["trajectory"]["y"].tobytes() == full.final["trajectory"]["y"].tobytes()
 
 
-def test_corrupt_or_foreign_files_raise_input_error(tmp_path, logged):
-    from shooting.errors import InputError
+def test_corrupt_or_foreign_files_raise_log_file_error(tmp_path, logged):
+    from logging_tools.errors import LogFileError
 
     _, path, _ = logged
-    with pytest.raises(InputError, match="bad magic"):
+    with pytest.raises(LogFileError, match="bad magic"):
         load_mcap(_cut(path, tmp_path / "x.mcap", 0))
-    with pytest.raises(InputError, match="no telemetry channels"):
+    with pytest.raises(LogFileError, match="no telemetry channels"):
         load_mcap(_cut(path, tmp_path / "y.mcap", 40))
     data = bytearray(path.read_bytes())
     data[len(data) // 2] ^= 0xFF  # flip a byte inside a chunk: CRC mismatch
     bad = tmp_path / "z.mcap"
     bad.write_bytes(bytes(data))
-    with pytest.raises(InputError, match="crc|corrupt"):
+    with pytest.raises(LogFileError, match="crc|corrupt"):
         load_mcap(bad)

@@ -9,9 +9,9 @@ import pytest
 
 from logging_tools import McapSink, Terminated, load, load_mcap, open_sinks
 from logging_tools import _signals
-from logging_tools.demo import solve_demo
 from logging_tools.schemas import validate
 
+from demo_solver import solve_demo
 from telemetry_support import demo_process, wait_for
 
 
@@ -96,11 +96,11 @@ def test_sigkill_mid_run_leaves_recoverable_iterates(tmp_path):
 
     assert main(["replay", str(mcap), "--json"]) == 0
     # the rerun recording of a killed writer has no footer: read what is there, say so
-    from shooting.errors import InputError
+    from logging_tools.errors import LogFileError
 
     try:
         part = load(rrd)
-    except InputError as exc:  # killed before rerun's batcher wrote anything
+    except LogFileError as exc:  # killed before rerun's batcher wrote anything
         assert str(rrd) in str(exc)
     else:
         assert not part.complete and "no footer" in part.warning
@@ -120,7 +120,7 @@ def test_signal_finishes_both_files(tmp_path, rerun_cli, sig, code):
     for path in (mcap, rrd):
         rec = load(path)
         assert rec.complete and len(rec.records) >= 3
-        # the demo catches the exception and finishes with status -1; the files stay valid
+        # the demo catches the exception, finishes with DemoStatus.RAISED (-1); the files stay valid
         assert rec.final["success"] is False
     assert name in err or "interrupted" in err
 

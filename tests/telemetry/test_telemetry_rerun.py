@@ -6,9 +6,9 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from logging_tools import RerunSink, load, load_mcap, load_rrd
-from logging_tools.demo import solve_demo
 from logging_tools.rerun_sink import x_timeline
 
+from demo_solver import solve_demo
 from telemetry_support import NAMES
 
 

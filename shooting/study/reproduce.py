@@ -1,4 +1,4 @@
-"""`shooting reproduce`: the paper's reproduction, end to end, with logs and a report.
+"""The paper's reproduction, end to end, with logs and a report (``shooting reproduce``).
 
 Stages (each also available as its own command):
 
@@ -20,10 +20,12 @@ import os
 import sys
 import time
 import traceback
-from contextlib import contextmanager, nullcontext
+from contextlib import nullcontext
 
-from . import __version__
-from .models.config import DEFAULT, ModelConfig
+from .. import __version__
+from ..models.config import DEFAULT, ModelConfig
+from . import steady, table2, table5
+from .output import dumps
 
 __all__ = ["reproduce", "STAGES"]
 
@@ -40,54 +42,28 @@ def _log_context(out_dir, name):
                       name=name)
 
 
-def _fmt(v, spec):
-    try:
-        return format(v, spec)
-    except (TypeError, ValueError):
-        return "n/a" if v is None else str(v)
-
-
 # --------------------------------------------------------------------------------------------
 def stage_steady(out_dir, cfg: ModelConfig, progress):
-    from .problems.steady_reference import steady_reference
-
-    res = {c: steady_reference(c, cfg) for c in ("P1", "P2", "P3", "P4", "P5")}
-    lines = ["| case | quantity | ours | paper (reference) | difference | tolerance | within |",
-             "|---|---|---|---|---|---|---|"]
-    for c, r in res.items():
-        for row in r["comparison"]:
-            tol = "–" if row["tolerance"] is None else (
-                f"{100 * row['tolerance']:g} %" if row["tolerance_kind"] == "relative" else f"{row['tolerance']:g}")
-            spec = ".7f" if row["quantity"].startswith("J_") else ".4g" if "altitude" not in row["quantity"] else ",.0f"
-            within = {True: "yes", False: "**no**", None: "–"}[row["within"]]
-            lines.append(f"| {c} | {row['quantity']} | {_fmt(row['ours'], spec)} | {_fmt(row['paper'], spec)} | "
-                         f"{100 * row['relative_difference']:+.2f} % | {tol} | {within} |")
-    md = ("The paper's steady-state point of each case, evaluated in this model (P1–P2: trim, "
-          "Eq. 40; P3–P5: mass-varying cruise over the case's r_f). J_ss has no pass/fail "
-          "tolerance: I_sp, which the paper does not give, was backed out of it (MODEL.md).\n\n"
-          + "\n".join(lines))
-    return md, res
+    """The steady-state reference of every case: (Markdown, results)."""
+    res = steady.steady_results(cfg)
+    return steady.format_markdown(res), res
 
 
 def stage_table2(out_dir, cfg, progress):
-    from .commands import table2 as t2
-
+    """Table 2 (the spring-mass-damper example) with its log, files under ``table2/``."""
     with _log_context(out_dir, "table2") as sink:
-        res = t2.table2_results(sinks=sink, progress=progress)
-    d = os.path.join(out_dir, "table2")
-    t2.write_outputs(res, d)
-    md = "```\n" + t2.format_results(res) + "\n```\n\nFiles: `table2/` (JSON, CSV, Figs. 2–3)."
+        res = table2.table2_results(sinks=sink, progress=progress)
+    table2.write_outputs(res, os.path.join(out_dir, "table2"))
+    md = "```\n" + table2.format_results(res) + "\n```\n\nFiles: `table2/` (JSON, CSV, Figs. 2–3)."
     return md, res
 
 
 def stage_table5(out_dir, cfg, progress):
-    from .commands import table5 as t5
-
+    """Table 5 (the parameterized optima) with its log, files under ``table5/``."""
     with _log_context(out_dir, "table5") as sink:
-        res = t5.table5_results(cfg=cfg, sinks=sink, progress=progress)
-    d = os.path.join(out_dir, "table5")
-    t5.write_outputs(res, d)
-    md = "```\n" + t5.format_results(res) + "\n```\n\nFiles: `table5/` (JSON, CSV, Figs. 4–12)."
+        res = table5.table5_results(cfg=cfg, sinks=sink, progress=progress)
+    table5.write_outputs(res, os.path.join(out_dir, "table5"))
+    md = "```\n" + table5.format_results(res) + "\n```\n\nFiles: `table5/` (JSON, CSV, Figs. 4–12)."
     return md, res
 
 
@@ -96,7 +72,8 @@ EXACT_CASES = None
 
 
 def stage_exact(out_dir, cfg, progress):
-    from .commands import solve as sv
+    """The exact periodic and damped TPBVP solutions (:mod:`shooting.study.exact`) with their logs."""
+    from . import exact as sv  # the slowest stage: imported when it runs
 
     logs = lambda name: _log_context(out_dir, name)  # noqa: E731
     res = sv.solve_all(cfg=cfg, out_dir=out_dir, log_context=logs, progress=progress, cases=EXACT_CASES)
@@ -115,14 +92,15 @@ AUDIT = """\
 ## Audit of the paper's claims
 
 * **Steady state.** This model has no interior optimum in Mach (J_ss falls with Mach through
-  centrifugal relief; MODEL.md item 1). The paper's steady points are reproduced as points
-  (α, L/D, heating, optimal altitude at the paper's Mach), not as optima over Mach.
-* **Table 5 sets** are nearly periodic in this model but not its optima (MODEL.md item 2);
-  optimizations run on an explicit, printed flight envelope.
+  centrifugal relief; docs/model.md, "No interior steady optimum in Mach"). The paper's steady
+  points are reproduced as points (α, L/D, heating, optimal altitude at the paper's Mach), not
+  as optima over Mach.
+* **Table 5 sets** are nearly periodic in this model but not its optima (docs/model.md, "Table 5
+  sets are not optima"); optimizations run on an explicit, printed flight envelope.
 * **P5's 45 % saving** is mostly energy drawn down: the damped trajectory ends lower and slower
-  than it starts. The energy-corrected fuel per range (MODEL.md item 4) is the fair comparison;
-  the table above gives both. A pure glide satisfies the energy-ratio constraint, so "minimum
-  fuel" for P5 as stated is degenerate.
+  than it starts. The energy-corrected fuel per range (docs/model.md, "P5 is degenerate") is the
+  fair comparison; the table above gives both. A pure glide satisfies the energy-ratio
+  constraint, so "minimum fuel" for P5 as stated is degenerate.
 """
 
 
@@ -150,8 +128,6 @@ def reproduce(out_dir: str = os.path.join("runs", "out"), stages=None, cfg: Mode
         dt = time.perf_counter() - t0
         if status == "ok":
             summary["stages"][name] = {"status": status, "seconds": dt}
-            from .commands._common import dumps
-
             try:
                 text = dumps(res, indent=1)
             except (TypeError, ValueError) as exc:  # the report still gets written

@@ -1,32 +1,44 @@
 """A small multiple-shooting Newton solver that emits the documented telemetry events.
 
-It exists to exercise the sinks without the real engine (tests, the logging
-benchmark, trying the viewers): ``n/2`` uncoupled Duffing oscillators
-``u'' = -w**2 u - c u**3 + f`` on a range ``x in [0, L]``, with ``u(0)`` and
-``u(L)`` prescribed, solved by multiple shooting over ``m`` segments (RK4 with
-``steps`` fixed steps per segment, forward-difference sensitivities, damped
-Newton).  Every residual evaluation is one ``iterate`` event carrying the node
-states and the dense trajectory.
+It exists to exercise the sinks without the real engine (the telemetry tests, trying the
+viewers): ``n/2`` uncoupled Duffing oscillators ``u'' = -w**2 u - c u**3 + f`` on a range
+``x in [0, L]``, with ``u(0)`` and ``u(L)`` prescribed, solved by multiple shooting over
+``m`` segments (RK4 with ``steps`` fixed steps per segment, forward-difference
+sensitivities, damped Newton).  Every residual evaluation is one ``iterate`` event
+carrying the node states and the dense trajectory.
 
-Run ``python -m logging_tools.demo --mcap x.mcap --rrd x.rrd`` to write both files.
+Run ``python tests/telemetry/demo_solver.py --mcap x.mcap --rrd x.rrd`` to write both
+files (the tests start it so, as a separate process, to kill it mid-solve).
 """
 from __future__ import annotations
 
 import argparse
+import enum
 import os
 import sys
 import time
 
 import numpy as np
 
-from .base import as_sink
+from logging_tools import as_sink
 
-__all__ = ["solve_demo", "MESSAGES"]
+__all__ = ["solve_demo", "DemoStatus", "MESSAGES"]
+
+
+class DemoStatus(enum.IntEnum):
+    """Status of a demo solve (the ``status`` of the final record)."""
+
+    RAISED = -1  #: an exception (or a signal) ended the solve; the files are still finished
+    CONVERGED = 0
+    MAX_ITER = 1
+    SINGULAR = 2
+
 
 MESSAGES = {
-    0: "The residual norm fell below tol.",
-    1: "The maximum number of residual evaluations was reached; raise max_iter or improve the guess.",
-    2: "The Newton matrix is singular or the residual is not finite; check the guess.",
+    DemoStatus.CONVERGED: "The residual norm fell below tol.",
+    DemoStatus.MAX_ITER: "The maximum number of residual evaluations was reached; raise max_iter or "
+                         "improve the guess.",
+    DemoStatus.SINGULAR: "The Newton matrix is singular or the residual is not finite; check the guess.",
 }
 
 
@@ -71,7 +83,7 @@ def solve_demo(sinks=None, *, n=6, m=20, steps=25, L=200e3, tol=1e-10, max_iter=
         Range in metres (``x_name = "range_m"``).
     tol, max_iter : float, int
         Stop when the residual 2-norm is below ``tol``; give up after ``max_iter``
-        residual evaluations (status 1).
+        residual evaluations (``DemoStatus.MAX_ITER``, 1).
     state_names : list of str, optional
         Defaults to ``y0 ... y{n-1}``.
     delay_s : float
@@ -84,8 +96,8 @@ def solve_demo(sinks=None, *, n=6, m=20, steps=25, L=200e3, tol=1e-10, max_iter=
     Returns
     -------
     dict
-        ``status``, ``success``, ``message``, ``niter``, ``nodes``, ``trajectory``
-        (the final record handed to ``sink.finish``).
+        ``status`` (int, a :class:`DemoStatus`), ``success``, ``message``, ``niter``,
+        ``nodes``, ``trajectory`` (the final record handed to ``sink.finish``).
     """
     if n % 2:
         raise ValueError("n must be even")
@@ -131,13 +143,13 @@ def solve_demo(sinks=None, *, n=6, m=20, steps=25, L=200e3, tol=1e-10, max_iter=
         return J
 
     sink.start({
-        "solver": "logging_tools.demo",
+        "solver": "tests.demo_solver",
         "problem": {"name": "duffing_demo", "n": n, "m": m, "k": 0, "L_m": L},
         "options": {"tol": tol, "max_iter": max_iter, "steps": steps, "guess_scale": guess_scale},
         "model": None, "state_names": names, "x_name": "range_m",
     })
     t0 = time.perf_counter()
-    it, step, status = 0, None, 1
+    it, step, status = 0, None, DemoStatus.MAX_ITER
     path = None
     try:
         R, end, path = residual(Y, dense=True)
@@ -158,18 +170,18 @@ def solve_demo(sinks=None, *, n=6, m=20, steps=25, L=200e3, tol=1e-10, max_iter=
             if delay_s:
                 time.sleep(delay_s)
             if not np.isfinite(norm):
-                status = 2
+                status = DemoStatus.SINGULAR
                 break
             if norm < tol:
-                status = 0
+                status = DemoStatus.CONVERGED
                 break
             if it + 1 >= max_iter:
-                status = 1
+                status = DemoStatus.MAX_ITER
                 break
             try:
                 dY = np.linalg.solve(jacobian(Y, end), -R).reshape((n, m), order="F")
             except np.linalg.LinAlgError:
-                status = 2
+                status = DemoStatus.SINGULAR
                 break
             lam = 1.0
             while True:  # backtracking: every trial evaluation is an iterate
@@ -186,12 +198,12 @@ def solve_demo(sinks=None, *, n=6, m=20, steps=25, L=200e3, tol=1e-10, max_iter=
             step = float(lam * np.linalg.norm(dY))
     except BaseException as exc:
         sink.log("error", f"{type(exc).__name__}: {exc}")
-        sink.finish({"status": -1, "success": False, "message": f"{type(exc).__name__}: {exc}",
+        sink.finish({"status": int(DemoStatus.RAISED), "success": False, "message": f"{type(exc).__name__}: {exc}",
                      "niter": it + 1})
         raise
-    sink.log("info" if status == 0 else "warning", MESSAGES[status])
+    sink.log("info" if status == DemoStatus.CONVERGED else "warning", MESSAGES[status])
     final = {
-        "status": status, "success": status == 0, "message": MESSAGES[status], "niter": it + 1,
+        "status": int(status), "success": status == DemoStatus.CONVERGED, "message": MESSAGES[status], "niter": it + 1,
         "residual_norm": norm,
         "nodes": {"x": x_nodes, "y": Y.copy()},
         "trajectory": {"x": x_dense, "y": dense_y, "energy": 0.5 * (dense_y[1::2] ** 2).sum(0)},
@@ -201,10 +213,10 @@ def solve_demo(sinks=None, *, n=6, m=20, steps=25, L=200e3, tol=1e-10, max_iter=
 
 
 def main(argv=None) -> int:
-    """``python -m logging_tools.demo [--mcap F] [--rrd F] [--delay S] ...``"""
-    from .session import add_log_arguments, open_sinks
+    """``python tests/telemetry/demo_solver.py [--mcap F] [--rrd F] [--delay S] ...``"""
+    from logging_tools import add_log_arguments, open_sinks
 
-    p = argparse.ArgumentParser(prog="python -m logging_tools.demo", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="demo_solver.py", description=__doc__.splitlines()[0])
     add_log_arguments(p)
     p.add_argument("--n", type=int, default=6)
     p.add_argument("--m", type=int, default=20)

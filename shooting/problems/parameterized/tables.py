@@ -1,43 +1,29 @@
-"""Parameterized (suboptimal) periodic cruise, P1-P5 (the paper's Tables 3-5): public API.
+"""The rows of Table 5: the published set, repaired, optimized, beside the steady references.
 
-* :func:`evaluate_batch`, :func:`trajectory` -- trajectories along the profiles
-  (:mod:`.param_eval`: fast Chebyshev-Picard, reference RK4 at 150 m).
-* :func:`repair`, :func:`optimize` -- closing the constraint, SLSQP over the flight envelope
-  (:mod:`.param_opt`).
-* :func:`case_rows` -- the honest rows of one case: the published set evaluated, repaired,
-  our optimum (all the paper's design variables free, within the envelope) and the
-  optimum with M0 held at the paper's value, each with energy accounting and savings
-  against two steady references; :func:`parameterized_optimum` -- an optimum and its
-  dense trajectory as a seed for the exact TPBVP.
+:func:`case_rows` gives the honest rows of one case: the published set evaluated, repaired,
+our optimum (all the paper's design variables free, within the envelope) and the optimum
+with M0 held at the paper's value, each with energy accounting and savings against two
+steady references (:func:`shooting.problems.steady_reference.steady_reference` and
+:func:`steady_at_mach`).
 """
 from __future__ import annotations
 
-import json
-import os
 import time
 
 import numpy as np
 
-from ..models.config import DEFAULT, ModelConfig
-from ..models.steady import optimal_altitude, steady_cruise_mass_varying, trim
-from .cases import case_config, case_spec
-from .param_eval import (FAST_OPTIONS, FREE, NAMES, STATE_NAMES, BatchEvaluation, Trajectory,
-                         as_params, evaluate_batch, params_dict, published_params, rk4_sequential,
-                         trajectory)
-from .param_opt import (DEFAULT_ENVELOPE, REPAIR_VARIABLE, ParamOptResult, check_optimum,
-                        envelope_for, format_envelope, kkt, optimize, repair)
-from .paper import TABLE5
-from .steady_reference import steady_reference
+from ...models.config import DEFAULT, ModelConfig
+from ...models.steady import optimal_altitude, steady_cruise_mass_varying, trim
+from ..cases import case_config, case_spec
+from ..paper import TABLE5
+from ..steady_reference import steady_reference
+from .envelope import envelope_for
+from .evaluation import evaluate_batch
+from .optimizer import ParamOptResult, optimize
+from .params import NAMES, published_params
+from .repairs import repair
 
-__all__ = ["NAMES", "FREE", "STATE_NAMES", "FAST_OPTIONS", "DEFAULT_ENVELOPE", "REPAIR_VARIABLE",
-           "BatchEvaluation", "Trajectory", "ParamOptResult", "as_params", "params_dict",
-           "published_params", "evaluate_batch", "trajectory", "rk4_sequential", "repair",
-           "optimize", "kkt", "check_optimum", "envelope_for", "format_envelope", "steady_at_mach",
-           "row_summary", "case_rows", "parameterized_optimum", "SEEDS_PATH"]
-
-#: Cached optimum parameter sets (default model, default envelope), for fast seeds and tests.
-SEEDS_PATH = os.path.join(os.path.dirname(__file__), "data", "parameterized_optima.json")
-MODES = ("envelope", "fixed_M0")
+__all__ = ["steady_at_mach", "row_summary", "case_rows"]
 
 
 def steady_at_mach(case: str, mach: float, range_m: float, cfg: ModelConfig | None = None) -> dict:
@@ -68,7 +54,7 @@ def _savings(J, J_ref):
 
 
 def row_summary(ev_row: dict, J_ss: float, cfg: ModelConfig | None = None) -> dict:
-    """One table row from :meth:`BatchEvaluation.row`: the issue's keys and the details.
+    """One table row from :meth:`BatchEvaluation.row`: the table's keys and the details.
 
     ``savings_pct`` is against ``J_ss`` (the paper's steady point in our model);
     ``savings_vs_mean_mach_pct`` against the steady cruise at the row's range-mean Mach and
@@ -167,7 +153,8 @@ def case_rows(case: str, cfg: ModelConfig | None = None, *, envelope: dict | Non
             notes.append(f"{key} is worse than the repaired published point (should not happen)")
     if spec.damped and out["optimum"]["J_kg_m"] == 0.0:
         notes.append("P5 as stated is degenerate: a pure glide meets the energy-ratio constraint, so "
-                     "the minimum fuel is zero; compare the energy-corrected fuel instead (MODEL.md item 3)")
+                     "the minimum fuel is zero; compare the energy-corrected fuel instead (docs/model.md, "
+                     "\"P5 is degenerate\")")
     out["envelope"] = {k: list(v) for k, v in env.items()}
     out["notes"] = notes
     out["wall_time_s"] = time.perf_counter() - t0
@@ -182,66 +169,3 @@ def _with(sinks, progress, label):
     if sinks is None:
         return extra
     return [*(sinks if isinstance(sinks, (list, tuple)) else [sinks]), extra]
-
-
-# --------------------------------------------------------------------------- seeds
-
-def _load_seeds():
-    try:
-        with open(SEEDS_PATH) as f:
-            return json.load(f)
-    except (OSError, ValueError):
-        return {}
-
-
-def parameterized_optimum(case: str, mode: str = "envelope", cfg: ModelConfig | None = None, *,
-                          use_cache: bool = True, method: str = "chebyshev", step_m: float = 150.0):
-    """An optimum of ``case`` and its dense trajectory (a seed for the exact TPBVP).
-
-    Parameters
-    ----------
-    case : {"P1", ..., "P5"}
-    mode : {"envelope", "fixed_M0"}
-        All the paper's design variables free within :data:`DEFAULT_ENVELOPE`, or M0 held.
-    cfg : ModelConfig, optional
-        With the default model (and ``use_cache``) the cached optimum of
-        :data:`SEEDS_PATH` is used, else the optimization runs (a few seconds).
-    method, step_m : the discretization of the returned trajectory (the RK4 grid of
-        ``step_m`` gives a uniform-ish dense grid; the fast method its collocation nodes).
-
-    Returns
-    -------
-    dict with ``params`` (dict), ``trajectory`` (:class:`Trajectory`: r_m, h_m, V_m_s, mach,
-    gamma_rad, mass_kg, alpha_deg, throttle, ...), ``summary`` (evaluation row),
-    ``source`` ("cache" or "optimized") and ``result`` (the :class:`ParamOptResult` when
-    optimized, else None).
-    """
-    spec = case_spec(case)
-    if mode not in MODES:
-        from ..errors import InputError
-        raise InputError("mode", f"unknown mode {mode!r}", " | ".join(MODES))
-    params, res, source = None, None, "cache"
-    if use_cache and (cfg is None or cfg == DEFAULT):
-        params = _load_seeds().get(spec.name, {}).get(mode)
-    if params is None:
-        source = "optimized"
-        pub = published_params(spec.name)
-        var = "r_d_m" if mode == "fixed_M0" else None
-        rep = repair(spec.name, pub, cfg, variable=var)
-        start = rep["params"] if rep["ok"] else pub
-        res = optimize(spec.name, start, cfg, fixed=("M0",) if mode == "fixed_M0" else ())
-        params = res.params
-    tr = trajectory(params, spec.name, cfg, method=method, step_m=step_m)
-    return dict(case=spec.name, mode=mode, params=dict(params), trajectory=tr, summary=tr.summary,
-                source=source, result=res)
-
-
-def write_seeds(path: str = SEEDS_PATH, cfg: ModelConfig | None = None) -> dict:
-    """Optimize every case in both modes and write the parameter sets as JSON (small)."""
-    seeds = {}
-    for case in ("P1", "P2", "P3", "P4", "P5"):
-        seeds[case] = {m: parameterized_optimum(case, m, cfg, use_cache=False)["params"] for m in MODES}
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    with open(path, "w") as f:
-        json.dump(seeds, f, indent=1)
-    return seeds

@@ -1,8 +1,8 @@
 """Discovery of the throttle arc structure from a relaxed (regularized) throttle.
 
-The number and order of the burn arcs of the optimum need not be those of the seed
-(issue 6, item 4).  The bang-bang problem is therefore first replaced by its *relaxed*
-version, which has no arc structure at all: at every point the vehicle mixes the engine-off
+The number and order of the burn arcs of the optimum need not be those of the seed.  The
+bang-bang problem is therefore first replaced by its *relaxed* version, which has no arc
+structure at all: at every point the vehicle mixes the engine-off
 flight (throttle 0, its own alpha*_0) and the full-throttle flight (throttle 1, alpha*_1)
 with weight s in [0, 1] (a relaxed, "chattering" control), and an entropy term
 eps [s ln s + (1 - s) ln(1 - s)] is added to the running cost:
@@ -13,14 +13,14 @@ Its minimum over s is unique and smooth,
 
     s(tau) = 1 / (1 + exp(Delta / eps)),  Delta = H~(alpha*_1, 1) - H~(alpha*_0, 0)
 
-(Delta is the switching function of :meth:`~shooting.problems.cruise_tpbvp.CruiseOCP.switching_function`),
+(Delta is the switching function of :meth:`~shooting.problems.cruise.ocp.CruiseOCP.switching_function`),
 and by the envelope theorem the costates obey lam~' = -[(1 - s) dH~_0/dx~ + s dH~_1/dx~].  The
 relaxed TPBVP is a single-arc problem with the same boundary conditions as the bang-bang one.
 It is solved from the seed at a large eps and continued toward eps -> 0; the burn arcs are
 where s > 1/2, the switching points where Delta crosses zero.  A stretch where s stays strictly
 between 0 and 1 while eps shrinks (Delta ~ 0 on an interval) is a singular-arc candidate and is
 reported as such.  The structure found is then polished as the exact bang-bang problem with its
-switching points as unknowns (:func:`shooting.problems.cruise_solve.solve_case`, ``route="relaxed"``).
+switching points as unknowns (:func:`shooting.problems.cruise.solve_case`, ``route="relaxed"``).
 """
 from __future__ import annotations
 
@@ -32,10 +32,11 @@ import numpy as np
 from scipy.interpolate import interp1d
 from scipy.special import expit
 
-from ..engine import solve_bvp
-from ..errors import InputError
-from .cruise_seed import augmented_seed_states, costate_seed
-from .cruise_tpbvp import CruiseOCP, arc_nodes
+from ...engine import Telemetry, solve_bvp
+from ...errors import InputError
+from .ocp import CruiseOCP, arc_nodes
+from .seed import augmented_seed_states, costate_seed
+from .shoot import X_NAME
 
 __all__ = ["RelaxedCruise", "relaxed_guess", "solve_relaxed", "arc_structure", "discover_arcs",
            "probe_structure", "EPS_SCHEDULE", "ARC_NAMES"]
@@ -109,7 +110,7 @@ def relaxed_guess(ocp: CruiseOCP, seed, p_seed, n_nodes: int = 41, terminal: str
     """Nodes (tau, (m,)), node states (n, m) and parameters [nu] of the relaxed problem from a seed.
 
     The costates are the least-squares fit along the seed
-    (:func:`shooting.problems.cruise_seed.costate_seed`, with the seed's bang-bang throttle),
+    (:func:`shooting.problems.cruise.seed.costate_seed`, with the seed's bang-bang throttle),
     ``p_seed`` the bang-bang problem's parameters (switching points, nu).
     """
     lam0, nu, lam, info = costate_seed(ocp, seed, p_seed, terminal=terminal)
@@ -143,23 +144,15 @@ def solve_relaxed(ocp: CruiseOCP, bc_factory, x, y, p, eps_abs, *, tol: float = 
     steps : list of dict   eps, success, iterations, message, intermediate_fraction
     last : (RelaxedCruise, engine result) or None   the last converged solve
     """
-    from .cruise_solve import fd_bc_jac
-
     o1 = _single_arc(ocp)
     bc = _bc_single(o1, bc_factory)
-    jac4 = fd_bc_jac(bc_factory(o1))
-
-    def bc_jac(ya, yb, p):
-        dya, dyb, dp, _ = jac4(ya, yb, p, np.zeros((ya.size, 0)))
-        return dya, dyb, dp
-
     steps, last = [], None
     for eps in eps_abs:
         prob = RelaxedCruise(o1, float(eps))
         t0 = time.perf_counter()
-        r = solve_bvp(prob.fun, bc, x, y, p, bc_jac=bc_jac, tol=tol, bc_tol=tol, max_iter=max_iter, sinks=sinks,
-                      state_names=o1.state_names, x_name="tau (r / r_f)", name=f"{name} eps={eps:.3g}",
-                      model=o1.cfg.as_dict(), problem_info={"case": name, "relaxed_eps": float(eps)})
+        tel = Telemetry(sinks=sinks, state_names=o1.state_names, x_name=X_NAME, name=f"{name} eps={eps:.3g}",
+                        model=o1.cfg.as_dict(), problem={"case": name, "relaxed_eps": float(eps)})
+        r = solve_bvp(prob.fun, bc, x, y, p, tol=tol, bc_tol=tol, max_iter=max_iter, telemetry=tel)
         step = dict(eps=float(eps), success=bool(r.success), iterations=int(r.niter), message=r.message,
                     time_s=time.perf_counter() - t0)
         if log:

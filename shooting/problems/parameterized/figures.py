@@ -1,4 +1,4 @@
-"""The paper's figures of the parameterized cases (Figs. 4-12), from :func:`table5_results` rows.
+"""The paper's figures of the parameterized cases (Figs. 4-12), from the rows of :func:`.tables.case_rows`.
 
 Figs. 4-9: altitude, Mach, angle of attack, load factor, heating rate and L/D against range
 for P1-P4; Figs. 10-11: the P5 trajectory; Fig. 12: drag against altitude for all cases.
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 
-from .param_eval import trajectory
+from .evaluation import trajectory
 
 __all__ = ["write_figures", "FIGURES"]
 
@@ -48,7 +48,7 @@ def _trajectories(results, cfg, rows=("published", "optimum")):
 def write_figures(results: dict, out_dir: str, cfg=None) -> list[str]:
     """Write Figs. 4-12 as PNG into ``out_dir``; return the paths.
 
-    ``results`` maps case names to :func:`shooting.problems.parameterized.case_rows` dicts.
+    ``results`` maps case names to :func:`.tables.case_rows` dicts.
     """
     import matplotlib
     matplotlib.use("Agg")

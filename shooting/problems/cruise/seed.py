@@ -13,30 +13,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import cumulative_trapezoid, solve_ivp
+from scipy.optimize import brentq
 
-from ..models.config import ModelConfig
-from ..models.dynamics import inverse_dynamics, rates_on_profile
-from .cruise_tpbvp import CS_STEP, CruiseOCP
+from ...errors import InputError
+from ...models.config import ModelConfig
+from ...models.dynamics import air, inverse_dynamics, rates_on_profile
+from ..paper import TABLE5
+from ..profiles import harmonic_profile
+from ..averages import range_mean
+from .cases import SEED_KEYS, CruiseCase
+from .ocp import CS_STEP, R_REF_M, CruiseOCP
 
-__all__ = ["SeedTrajectory", "rotate_to_burn", "harmonic_profile", "fly_profile", "costate_seed", "specific_energy"]
-
-
-def harmonic_profile(r, h_a, h_b, h_c, r_f, eta=0.0):
-    """Eq. (41) (eta = 0) or Eq. (42): h, dh/dr, d2h/dr2 (closed form)."""
-    w = 2.0 * np.pi / r_f
-    k = eta / r_f
-    c1, s1, c2, s2 = np.cos(w * r), np.sin(w * r), np.cos(2 * w * r), np.sin(2 * w * r)
-    C = h_a * c1 + h_b * c2
-    C1 = -w * (h_a * s1 + 2.0 * h_b * s2)
-    C2 = -w * w * (h_a * c1 + 4.0 * h_b * c2)
-    E = np.exp(-k * r)
-    return E * C + h_c, E * (C1 - k * C), E * (C2 - 2.0 * k * C1 + k * k * C)
-
-
-def specific_energy(h, V, cfg: ModelConfig):
-    """e = V^2/2 + g0 R0 h/(R0+h) (J/kg), MODEL.md items 4 and K.E./P.E."""
-    return 0.5 * V * V + cfg.g0_m_s2 * cfg.R0_m * h / (cfg.R0_m + h)
+__all__ = ["SeedTrajectory", "rotate_to_burn", "fly_profile", "costate_seed", "augmented_seed_states",
+           "seed_params", "repair_periodic", "prepare_seed", "ocp_for", "initial_p", "guess_from_seed"]
 
 
 @dataclass
@@ -105,8 +95,6 @@ def fly_profile(params: dict, cfg: ModelConfig, mass_varying: bool, mass0_kg: fl
     prof = lambda r: harmonic_profile(r, pr["h_a_m"], pr["h_b_m"], pr["h_c_m"], pr["r_f_m"], pr.get("eta", 0.0))
     r_f, r_u, r_d = pr["r_f_m"], pr["r_u_m"], pr["r_d_m"]
     h0 = prof(0.0)[0]
-    from ..models.dynamics import air
-
     V0 = pr["M0"] * float(air(h0, cfg)[1])
     edges = [0.0, r_u, r_d, r_f]
     state = np.array([V0, mass0_kg])
@@ -133,18 +121,9 @@ def fly_profile(params: dict, cfg: ModelConfig, mass_varying: bool, mass0_kg: fl
         rows.append((rr, np.full(rr.size, j), h, sol.y[0], gam, m, al, np.full(rr.size, s), fp.mach, fuel))
     cat = [np.concatenate(c) for c in zip(*rows)]
     r, arc, h, V, gam, m, al, s, M, fuel = cat
-    J = _range_mean(r, arc, fuel)
-    return SeedTrajectory(pr, r, arc, h, V, gam, m, al, s, M, fuel, J, _range_mean(r, arc, M), r_f, ok_all,
+    J = range_mean(r, fuel, arc)
+    return SeedTrajectory(pr, r, arc, h, V, gam, m, al, s, M, fuel, J, range_mean(r, M, arc), r_f, ok_all,
                           np.array([r_u, r_d]))
-
-
-def _range_mean(r, arc, f):
-    """(1/r_f) int f dr, trapezoid per arc (the arcs' grids are uniform and fine)."""
-    tot = 0.0
-    for j in np.unique(arc):
-        sel = arc == j
-        tot += np.trapezoid(f[sel], r[sel])
-    return tot / (r[-1] - r[0])
 
 
 # ------------------------------------------------------------------------------------------
@@ -288,8 +267,6 @@ def costate_seed(ocp: CruiseOCP, seed: SeedTrajectory, p, terminal: str = "perio
 def augmented_seed_states(ocp, seed: SeedTrajectory, lam):
     """Augmented states Y (n, K) along a seed: scaled x~, the costates ``lam`` (nx, K) and the
     accumulated cost z_J and Mach number z_M (trapezoidal)."""
-    from scipy.integrate import cumulative_trapezoid
-
     nx = ocp.nx
     tau = seed.r / seed.r_f
     Y = np.zeros((ocp.n, tau.size))
@@ -298,3 +275,92 @@ def augmented_seed_states(ocp, seed: SeedTrajectory, lam):
     Y[ocp.iJ] = cumulative_trapezoid(seed.fuel_kg_m / ocp.scales.J_kg_m, tau, initial=0.0)
     Y[ocp.iM] = cumulative_trapezoid(seed.mach, tau, initial=0.0)
     return Y
+
+
+# ------------------------------------------------------------------------------------------
+# the seed of a case
+# ------------------------------------------------------------------------------------------
+def seed_params(case: CruiseCase) -> dict:
+    """The published Table 5 set of the case's parameterization (only the profile keys)."""
+    ref = TABLE5[case.seed_case]
+    return {k: ref[k] for k in SEED_KEYS if k in ref}
+
+
+def repair_periodic(params: dict, cfg: ModelConfig, mass_varying: bool, mass0_kg: float,
+                    per_arc: int = 300):
+    """Adjust r_d (end of the burn) until V(r_f) = V(0) along the profile (brentq).
+
+    Returns
+    -------
+    params : dict   the repaired set
+    seed : SeedTrajectory
+    defect_before : float   |M(r_f) - M(0)| of the unrepaired set
+    """
+    base = fly_profile(params, cfg, mass_varying, mass0_kg, per_arc)
+
+    def g(r_d):
+        s = fly_profile(dict(params, r_d_m=r_d), cfg, mass_varying, mass0_kg, per_arc=2)
+        return (s.V[-1] - s.V[0]) / s.V[0]
+
+    rd = params["r_d_m"]
+    lo, hi = rd - 60e3, min(rd + 120e3, params["r_f_m"] - 1e3)
+    glo, ghi = g(lo), g(hi)
+    if not glo * ghi < 0:
+        raise InputError("seed", f"cannot repair periodicity by r_d in [{lo:.0f}, {hi:.0f}] m",
+                         "a parameter set within ~0.3 in Mach of periodic")
+    rd_new = brentq(g, lo, hi, xtol=1e-6, rtol=1e-13)
+    fixed = dict(params, r_d_m=rd_new)
+    return fixed, fly_profile(fixed, cfg, mass_varying, mass0_kg, per_arc), abs(base.mach[-1] - base.mach[0])
+
+
+def prepare_seed(case: CruiseCase, cfg: ModelConfig, params: dict | None = None, mass0_kg: float | None = None,
+                 repair: bool = True):
+    """Seed trajectory of a case in the TPBVP's model ``cfg``.
+
+    Returns ``(params, seed, defect_before)``; periodic cases are repaired to exact periodicity
+    (r_d adjusted) unless ``repair=False``.
+    """
+    params = dict(seed_params(case) if params is None else params)
+    m0 = cfg.vehicle.mass0_kg if mass0_kg is None else mass0_kg
+    if case.kind == "periodic" and repair:
+        return repair_periodic(params, cfg, case.mass_varying, m0)
+    seed = fly_profile(params, cfg, case.mass_varying, m0)
+    return params, seed, abs(seed.mach[-1] - seed.mach[0])
+
+
+def ocp_for(case: CruiseCase, cfg: ModelConfig, seed: SeedTrajectory, mass0_kg: float,
+            throttle=(0.0, 1.0, 0.0)) -> CruiseOCP:
+    """The bang-bang problem of ``case`` at the seed's r_f (and, periodic, its mean Mach number)."""
+    return CruiseOCP(cfg=cfg, mass_varying=case.mass_varying, mass0_kg=mass0_kg, r_f_m=seed.r_f,
+                     free_range=case.free_range, throttle=tuple(throttle),
+                     mean_mach=seed.mean_mach if case.kind == "periodic" else None)
+
+
+def initial_p(ocp: CruiseOCP, seed: SeedTrajectory) -> np.ndarray:
+    """Parameters (k,) of ``ocp`` from a seed: its switching points / r_f, nu = 0, r_f / R_REF_M."""
+    p = list(seed.switches / seed.r_f)
+    if ocp.i_nu is not None:
+        p.append(0.0)
+    if ocp.free_range:
+        p.append(seed.r_f / R_REF_M)
+    return np.array(p)
+
+
+def guess_from_seed(ocp: CruiseOCP, seed: SeedTrajectory, p, nodes_per_arc: int = 10,
+                    terminal: str = "periodic"):
+    """Nodes tau (m,), node states (n, m), parameters (k,) and the costate-fit report of a seed
+    (``nodes_per_arc`` samples of each arc, the arc ends shared)."""
+    lam0, nu, lam, info = costate_seed(ocp, seed, p, terminal=terminal)
+    p = np.array(p, float)
+    if ocp.i_nu is not None:
+        p[ocp.i_nu] = nu
+    tau = seed.r / seed.r_f
+    Y = augmented_seed_states(ocp, seed, lam)
+    picks = []
+    for j in range(ocp.n_switch + 1):
+        idx = np.flatnonzero(seed.arc == j)
+        picks.append(idx[np.unique(np.linspace(0, idx.size - 1, nodes_per_arc + 1).round().astype(int))])
+    picks = np.concatenate(picks)
+    _, first = np.unique(tau[picks], return_index=True)  # arc ends coincide with the next arc's start
+    cols = picks[first]
+    return tau[cols], Y[:, cols], p, info

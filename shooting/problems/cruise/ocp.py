@@ -1,4 +1,4 @@
-"""Necessary conditions of minimum-fuel periodic and damped cruise: the exact TPBVP.
+"""The optimal-control problem of minimum-fuel cruise and its necessary conditions (exact TPBVP).
 
 The optimal control problem (derivation with the paper's equation numbers in
 ``docs/cruise_tpbvp.md``): state x = (h, V, gamma[, m]) with the range r as the independent
@@ -12,7 +12,7 @@ per range, Eq. (39).  Everything is written in scaled form on tau = r / r_f in [
 
 with D = diag(h_s, V_s, gamma_s, m_s) (:class:`Scales`).  ``nu`` is the constant multiplier
 of the energy-level constraint int_0^1 M dtau = M_bar (the range-mean Mach number held
-fixed, MODEL.md item 5).  Necessary conditions:
+fixed; docs/cruise_tpbvp.md, "Energy level").  Necessary conditions:
 
 * costates  lam~' = -dH~/dx~, by complex step through the complex-safe model (exact);
 * alpha*(x, lam, s) from dH~/dalpha = 0 (analytic dH/dalpha, its alpha-derivative by
@@ -31,11 +31,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError
-from ..models.config import DEFAULT, ModelConfig
-from ..models.dynamics import ALPHA_MAX_DEG, ALPHA_MIN_DEG, rates_V, flight_point
-from ..models.vehicle import cl_alpha_per_deg, induced_drag_factor, lift_coefficient
-from ..models.vehicle import thrust_coefficient_max, thrust_coefficient_max_dalpha
+from ...errors import InputError
+from ...models.config import DEFAULT, ModelConfig
+from ...models.dynamics import ALPHA_MAX_DEG, ALPHA_MIN_DEG, rates_V, flight_point
+from ...models.vehicle import cl_alpha_per_deg, induced_drag_factor, lift_coefficient
+from ...models.vehicle import thrust_coefficient_max, thrust_coefficient_max_dalpha
 
 __all__ = ["Scales", "CruiseOCP", "R_REF_M", "CS_STEP", "arc_nodes"]
 
@@ -74,7 +74,7 @@ class CruiseOCP:
     Parameters
     ----------
     cfg : ModelConfig
-        Flight model; the exact TPBVP uses ``atmosphere="smooth"`` (MODEL.md item 6).
+        Flight model; the exact TPBVP uses ``atmosphere="smooth"`` (docs/model.md, "Atmosphere").
     mass_varying : bool
         m is a state (Eq. 27, P3-P5) or the constant ``mass0_kg`` (P1-P2).
     mass0_kg : float

@@ -42,6 +42,6 @@ TABLE2 = MappingProxyType({
     "energy_ratio": _row(2.331e-3, 0.0, 6.626e-3, 3.711, 3.726, 7.933e-6),
 })
 
-#: Tolerance of the issue's acceptance test: our cost of the published set
+#: Tolerance of the acceptance test of Table 2: our cost of the published set
 #: within 2 % (relative) of the paper's cost.
 TABLE2_COST_RTOL = 0.02

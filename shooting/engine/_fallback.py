@@ -1,0 +1,148 @@
+"""The last-resort fallback of ``method="newton"`` (docs/engine.md, "Last-resort fallback").
+
+After the default Newton iteration failed: the user's guess re-seeded on uniformly
+refined nodes, solved by MINPACK's hybr (or lm) with the analytic shooting
+Jacobian at a loose integrator tolerance, the root polished by Newton at the
+requested tolerances.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+from . import _newton
+from ._outcome import Outcome
+from ._result import STATUS_NAMES, Status
+from ._root import root_solve
+from ._switching import arcs_ordered
+
+__all__ = ["FALLBACK_STATUSES", "FALLBACK_REFINE", "FALLBACK_RTOL", "FALLBACK_MAX_UNKNOWNS",
+           "fallback_methods", "should_fall_back", "uniform_reseed", "fallback_solve"]
+
+#: statuses of the default method after which the fallback runs (the integration failures
+#: INTEGRATION_FAILED and NONFINITE only after iterating: ``AFTER_ITERATING``)
+FALLBACK_STATUSES = (Status.MAX_ITER, Status.SINGULAR, Status.NO_PROGRESS, Status.INTEGRATION_FAILED,
+                     Status.NONFINITE, Status.MAX_NODES)
+AFTER_ITERATING = (Status.INTEGRATION_FAILED, Status.NONFINITE)
+#: fallback defaults: pieces per given segment, loosest integrator tolerance of the root phase,
+#: largest fallback system (unknowns; MINPACK's hybr and lm factor dense matrices without BLAS:
+#: 600 unknowns cost ~0.1 s a Jacobian, 1750 about 5 s)
+FALLBACK_REFINE = 6
+FALLBACK_RTOL = 1e-6
+FALLBACK_MAX_UNKNOWNS = 600
+
+
+def fallback_methods(fallback):
+    """The root methods of the ``fallback`` option (() when disabled)."""
+    if fallback is True:
+        return ("hybr",)
+    if fallback is False or fallback is None:
+        return ()
+    methods = (fallback,) if isinstance(fallback, str) else tuple(fallback)
+    if not methods or any(m not in ("hybr", "lm") for m in methods):
+        raise InputError("fallback", f"got {fallback!r}", "True, False, 'hybr', 'lm' or a sequence of them")
+    return methods
+
+
+def should_fall_back(out, methods, refine):
+    """Whether the fallback runs after the Newton outcome ``out``."""
+    return bool(methods) and refine and out.status in FALLBACK_STATUSES and \
+        (out.status not in AFTER_ITERATING or bool(out.niter))
+
+
+def uniform_reseed(sh, z, refine):
+    """The guess ``z`` on ``sh`` with every segment cut into ``refine`` equal pieces.
+
+    New node states from a not-a-knot cubic spline through the given nodes (the
+    dense interpolation of the user's guess); the given nodes keep their states,
+    switching points stay nodes.  Returns (new Shooting, new z).
+    """
+    from scipy.interpolate import CubicSpline
+
+    Y, p = sh.unpack(z)
+    x = sh.geom.x(p)
+    M = sh.m - 1
+    segs = np.repeat(np.arange(M), refine - 1)
+    taus = np.tile(np.arange(1, refine) / refine, M)
+    xn = x[segs] + taus * np.diff(x)[segs]
+    ynew = CubicSpline(x, Y, axis=1)(xn) if x.size > 2 else Y[:, :1] + np.outer(Y[:, 1] - Y[:, 0], taus)
+    new, zn = sh.insert(z, segs, taus, np.asarray(ynew).T)
+    new.warm = None
+    return new, zn
+
+
+def _pieces(sh0, opts, record):
+    """Pieces per given segment (``FALLBACK_REFINE`` or fewer), or None when the given
+    nodes alone exceed ``FALLBACK_MAX_UNKNOWNS``."""
+    n, m = sh0.n, sh0.m
+    cap = min(opts.max_nodes, (FALLBACK_MAX_UNKNOWNS - sh0.k) // max(n, 1))
+    if cap < m:  # the given nodes alone are too many for a dense root method
+        record.log("info", f"fallback skipped: {n * m + sh0.k} unknowns on the given nodes, "
+                   f"more than {FALLBACK_MAX_UNKNOWNS} for a dense root method")
+        return None
+    return max(1, min(FALLBACK_REFINE, (cap - 1) // (m - 1)))
+
+
+def _attempt(method, shf, zf, loose, lopts, opts, record, limiter, root_options, admissible):
+    """One root method from the re-seeded guess, then (if it converged) the Newton polish.
+
+    Returns ``(attempt record, polished Outcome or None, iterations)``.
+    """
+    before = record.count
+    root = root_solve(loose, zf, method, lopts, record, root_options,
+                      admissible=admissible, max_fev=10 * opts.max_iter)
+    attempt = {"method": method, "status": int(root.status), "niter": int(root.niter),
+               "nfev": record.count - before}
+    if root.status != Status.CONVERGED:
+        record.log("info", f"fallback {method}: {STATUS_NAMES[root.status]} ({root.detail})")
+        return attempt, None, root.niter
+    record.log("info", f"fallback {method} converged ({root.niter} iterations, "
+               f"{attempt['nfev']} evaluations); Newton polish at rtol {shf.rtol:g}")
+    shf.warm = loose.warm
+    pol = _newton.newton(shf, root.z, opts, record, limiter=limiter, log=record.log)
+    attempt["polish"] = {"status": int(pol.status), "niter": int(pol.niter)}
+    if pol.status != Status.CONVERGED:
+        record.log("info", f"fallback polish: {STATUS_NAMES[pol.status]} ({pol.detail})")
+        return attempt, None, root.niter + pol.niter
+    return attempt, pol, root.niter + pol.niter
+
+
+def fallback_solve(sh0, z0, out, methods, opts, record, limiter, root_options):
+    """Last resort after the default method failed: a robust root method on a refined grid.
+
+    Re-seeds the user's guess (``sh0``, ``z0``) on nodes refined uniformly
+    (``FALLBACK_REFINE`` pieces per segment, fewer if ``max_nodes`` or
+    ``FALLBACK_MAX_UNKNOWNS`` forbid), solves there with each of ``methods``
+    (MINPACK hybr / lm with the analytic shooting Jacobian) at the integrator
+    tolerance ``max(rtol, FALLBACK_RTOL)`` and ``tol``, and polishes the first
+    root found by the default Newton iteration at the requested tolerances.
+    Returns (Outcome, info dict or None when skipped); the Outcome is ``out``
+    (its detail extended, its ``niter`` that of the default method) when nothing
+    converged, else ``niter`` counts all iterations.
+    """
+    refine = _pieces(sh0, opts, record)
+    if refine is None:
+        return out, None
+    shf, zf = uniform_reseed(sh0, z0, refine) if refine > 1 else (sh0, z0)
+    rl = max(sh0.rtol, FALLBACK_RTOL)
+    loose = shf.loosened(rl, sh0.atol * rl / sh0.rtol)
+    lopts = _newton.NewtonOptions(**{**opts.__dict__, "tol": max(opts.tol, FALLBACK_RTOL),
+                                     "bc_tol": max(opts.bc_tol, FALLBACK_RTOL)})
+    admissible = (lambda z: arcs_ordered(shf, z)) if sh0.geom.n_switch else None
+    info = {"methods": list(methods), "nodes": int(shf.m), "refine": int(refine), "rtol": rl,
+            "attempts": []}
+    extra_iter = 0
+    for method in methods:
+        record.log("info", f"{STATUS_NAMES[out.status]} after {out.niter} iterations: fallback "
+                   f"{method} from the guess on {shf.m} uniform nodes ({refine} per given segment), rtol {rl:g}")
+        attempt, pol, niter = _attempt(method, shf, zf, loose, lopts, opts, record, limiter, root_options,
+                                       admissible)
+        info["attempts"].append(attempt)
+        extra_iter += niter
+        if pol is not None:
+            info["success"] = True
+            return Outcome(Status.CONVERGED, "", pol.z, pol.ev, pol.sh, out.niter + extra_iter), info
+    info["success"] = False
+    tried = ", ".join(f"{a['method']} {STATUS_NAMES[a['status']]}" for a in info["attempts"])
+    detail = (out.detail + "; " if out.detail else "") + f"fallback on {shf.m} nodes: {tried}"
+    return Outcome(out.status, detail, out.z, out.ev, out.sh, out.niter), info

@@ -1,0 +1,67 @@
+"""Sparse LU of the shooting Jacobian with a condition estimate, least squares when singular."""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spl
+
+__all__ = ["LinearSolver"]
+
+
+class LinearSolver:
+    """Sparse LU (SuperLU) of the shooting Jacobian with a 1-norm condition estimate.
+
+    Singular matrices get minimum-norm least-squares solutions (LSQR) instead.
+    A matrix counts as singular when ``rcond < rcond_min``; the solver passes
+    ``10 rtol``: a Jacobian from an integration accurate to ``rtol`` cannot
+    tell a smaller reciprocal condition number from zero.
+
+    Parameters
+    ----------
+    J : (N, N) sparse matrix or ndarray
+        The shooting Jacobian.
+    rcond_min : float
+        Reciprocal 1-norm condition number below which ``J`` counts as singular.
+    """
+
+    def __init__(self, J, rcond_min=1e-14):
+        self.J = J if sp.isspmatrix_csc(J) else sp.csc_matrix(J)
+        self.singular = False
+        self.rcond = 0.0
+        try:
+            self.lu = spl.splu(self.J)
+        except RuntimeError:  # "Factor is exactly singular"
+            self.lu, self.singular = None, True
+            return
+        with np.errstate(all="ignore"):
+            inv_norm = self._inverse_norm_estimate()
+        anorm = float(np.abs(self.J).sum(axis=0).max())
+        if np.isfinite(inv_norm) and inv_norm > 0 and anorm > 0:
+            self.rcond = 1.0 / (anorm * inv_norm)
+        self.singular = not (self.rcond > rcond_min)
+
+    def _inverse_norm_estimate(self, iterations=4):
+        """Hager's estimate of ``||J^{-1}||_1`` (Higham, *Accuracy and Stability*, Alg. 15.1)."""
+        N = self.J.shape[0]
+        v = np.full(N, 1.0 / N)
+        est = 0.0
+        for _ in range(iterations):
+            y = self.lu.solve(v)
+            est_new = float(np.abs(y).sum())
+            if not np.isfinite(est_new):
+                return np.inf
+            zeta = np.where(y >= 0, 1.0, -1.0)
+            zz = self.lu.solve(zeta, trans="T")
+            j = int(np.argmax(np.abs(zz)))
+            if est_new <= est or abs(zz[j]) <= zz @ v:
+                return max(est, est_new)
+            est = est_new
+            v = np.zeros(N)
+            v[j] = 1.0
+        return est
+
+    def solve(self, rhs):
+        """``J^{-1} rhs`` for ``rhs`` (N,) (the minimum-norm least-squares solution when singular)."""
+        if self.singular:
+            return spl.lsqr(self.J, rhs, atol=1e-15, btol=1e-15, iter_lim=10 * self.J.shape[0])[0]
+        return self.lu.solve(rhs)

@@ -1,0 +1,147 @@
+"""The adapter to :func:`scipy.optimize.root`: the shooting system solved by scipy's methods.
+
+Every residual and Jacobian call goes through the recorder (scipy's hybr and lm
+ignore ``callback``, so the residual itself is wrapped).  hybr and lm get the
+analytic shooting Jacobian, krylov an LU of the initial one as preconditioner.
+scipy's own termination code (``res.status``, per method) gives the engine's
+:class:`~shooting.engine.Status` when the point found does not pass the
+engine's convergence test (:data:`SCIPY_STATUS`).
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.optimize as so
+from scipy.sparse.linalg import LinearOperator
+
+from ._linear import LinearSolver
+from ._outcome import Outcome, failure_status, is_converged
+from ._result import Status
+
+__all__ = ["ROOT_METHODS", "SCIPY_STATUS", "root_solve", "status_of"]
+
+#: the methods of scipy.optimize.root of the nonlinear-solver family (``scipy.optimize.nonlin``)
+_NONLIN = ("krylov", "broyden1", "broyden2", "anderson", "linearmixing", "diagbroyden", "excitingmixing")
+
+#: scipy's ``res.status`` -> ours, per method, for a point that fails our convergence test; any
+#: other code (scipy's "converged" by its own criterion, "no good progress", "xtol too small",
+#: improper input) is ``NO_PROGRESS``.  hybr (MINPACK hybrd/hybrj): 2 = ``maxfev`` calls reached;
+#: lm (lmder): 5 = ``maxfev`` calls reached; the nonlin family: 2 = ``maxiter`` reached.  df-sane
+#: returns no status: its exhausted evaluation budget is ``NO_PROGRESS`` as well.
+SCIPY_STATUS = {"hybr": {2: Status.MAX_ITER}, "lm": {5: Status.MAX_ITER},
+                **{m: {2: Status.MAX_ITER} for m in _NONLIN}, "df-sane": {}}
+#: methods of scipy.optimize.root supported besides the built-in "newton"
+ROOT_METHODS = ("hybr", "lm", "krylov", "broyden1", "broyden2", "anderson", "df-sane",
+                "linearmixing", "diagbroyden", "excitingmixing")
+
+
+def status_of(method, res):
+    """Our :class:`Status` for scipy's result ``res`` of ``method`` (not converged by our test)."""
+    return SCIPY_STATUS[method].get(res.get("status"), Status.NO_PROGRESS)
+
+
+class _Residual:
+    """``F(z)`` and ``J(z)`` for scipy, evaluated once per point and recorded.
+
+    ``admissible(z) -> bool`` (optional): points where it is False are not
+    evaluated, they get a huge residual (and the last good Jacobian).
+    """
+
+    def __init__(self, sh, record, admissible):
+        self.sh, self.record, self.admissible = sh, record, admissible
+        self.ev = self.good = self.ev0 = None
+        self.N, self.big = 0, None
+
+    def get(self, z, jac):
+        ev = self.ev
+        if ev is not None and np.array_equal(ev.z, z) and (ev.J is not None or not jac) and ev.ok:
+            return ev
+        ev = self.record(self.sh, np.array(z, float), jac)
+        self.ev = ev
+        if ev.ok:
+            self.good = ev
+        return ev
+
+    def start(self, z0):
+        """The evaluation at ``z0`` with its Jacobian; fixes the penalty residual."""
+        self.N = z0.size
+        self.ev0 = self.get(z0, True)
+        if self.ev0.ok:
+            self.big = 1e10 * (1.0 + float(np.linalg.norm(self.ev0.F)))
+        return self.ev0
+
+    def fun(self, z):
+        if self.admissible is not None and not self.admissible(z):
+            return np.full(self.N, self.big)
+        ev = self.get(z, False)
+        return ev.F if ev.ok else np.full(self.N, self.big)
+
+    def _fallback_jacobian(self):
+        return (self.good if self.good is not None and self.good.J is not None else self.ev0).J.toarray()
+
+    def jac(self, z):
+        if self.admissible is not None and not self.admissible(z):
+            return self._fallback_jacobian()
+        ev = self.get(z, True)
+        if not ev.ok:
+            return self._fallback_jacobian()
+        return ev.J.toarray()
+
+
+def _call_root(method, r, z0, ev0, opts, root_options, max_fev):
+    """``scipy.optimize.root`` with our defaults: budgets, ``xtol``/``fatol``, the preconditioner."""
+    options = dict(root_options or {})
+    if method in ("hybr", "lm"):
+        options.setdefault("maxfev" if method == "hybr" else "maxiter", max_fev or 20 * opts.max_iter)
+        options.setdefault("xtol", 1e-13)
+        return so.root(r.fun, z0, jac=r.jac, method=method, options=options)
+    if method == "krylov":
+        N = z0.size
+        lin = LinearSolver(ev0.J)
+        jo = dict(options.pop("jac_options", {}))
+        jo.setdefault("inner_M", LinearOperator((N, N), matvec=lin.solve, dtype=float))
+        options["jac_options"] = jo
+    options.setdefault("maxiter", opts.max_iter)
+    options.setdefault("fatol", 0.1 * min(opts.tol, opts.bc_tol))
+    return so.root(r.fun, z0, method=method, options=options)
+
+
+def root_solve(sh, z0, method, opts, record, root_options, admissible=None, max_fev=None):
+    """Solve with ``scipy.optimize.root``; every residual/Jacobian call is recorded.
+
+    Parameters
+    ----------
+    sh : Shooting
+    z0 : (N,) ndarray
+        Initial unknowns.
+    method : str
+        One of :data:`ROOT_METHODS`.
+    opts : NewtonOptions
+        ``tol``, ``bc_tol`` (our convergence test), ``max_iter`` (scipy's budget).
+    record : Recorder
+    root_options : dict or None
+        ``options`` of ``scipy.optimize.root`` (they take precedence over ours).
+    admissible : callable, optional
+        ``admissible(z) -> bool``: points where it is False are not evaluated,
+        they get a huge residual (the fallback keeps switching points ordered this way).
+    max_fev : int, optional
+        Budget of hybr/lm residual evaluations (default ``20 max_iter``).
+
+    Returns
+    -------
+    Outcome
+    """
+    r = _Residual(sh, record, admissible)
+    ev0 = r.start(z0)
+    if not ev0.ok:
+        st, det = failure_status(ev0)
+        return Outcome(st, "at the initial guess: " + det, z0, ev0, sh, 0)
+    res = _call_root(method, r, z0, ev0, opts, root_options, max_fev)
+    z = np.asarray(res.x, float)
+    ev = r.get(z, False)
+    niter = int(getattr(res, "nit", 0) or res.get("nfev", 0) or 0)
+    if not ev.ok:
+        st, det = failure_status(ev)
+        return Outcome(st, det, z, ev, sh, niter)
+    if is_converged(sh, ev, opts.tol, opts.bc_tol):
+        return Outcome(Status.CONVERGED, "", z, ev, sh, niter)
+    return Outcome(status_of(method, res), f"scipy.optimize.root({method!r}): {res.message}", z, ev, sh, niter)

@@ -1,0 +1,295 @@
+"""Continuations of periodic cruise extremals: in the mean Mach number, in r_f, to the free-r_f optimum.
+
+Every path is a :func:`shooting.engine.continuation` with the step rule of the cruise problems
+(steps grow after easy solves, halve after a failed one; continuation steps get a short
+iteration budget, 15, so that a too-long step fails fast).  Each attempt is recorded in the
+returned ``steps`` (converged or not).  The free-r_f optimum is found where the slope
+R = dJ~/d ln r_f of the fixed-r_f extremals (:func:`range_transversality`) changes sign, and
+checked to be a minimum over r_f (:func:`r_f_second_order`).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ...engine import continuation
+from .conditions import periodic_bc
+from .ocp import R_REF_M, CruiseOCP
+from .relaxed import probe_structure
+from .result import CruiseResult
+from .shoot import J_of, engine_solve, resampled_guess, strip_switch_nodes
+
+__all__ = ["continuation_mean_mach", "range_transversality", "continuation_free_range", "continuation_to_range",
+           "r_f_second_order", "ensure_minimum_in_range", "RANGE_BOUNDS", "STEP_MAX_ITER"]
+
+#: iteration budget of a continuation step: a step converges in ~5 iterations or is too long
+STEP_MAX_ITER = 15
+#: bounds of the r_f continuation toward the free-r_f optimum, relative to the seed's r_f
+RANGE_BOUNDS = (0.4, 2.5)
+#: a huge budget of solves: the cruise paths end by their step bounds
+_MAX_SOLVES = 10 ** 6
+
+
+class _Path:
+    """The attempts of one continuation: the problem of every result, and the last attempt."""
+
+    def __init__(self):
+        self.ocp_of = {}
+        self.last_attempt = None
+
+    def record(self, ocp, res):
+        self.ocp_of[id(res)] = ocp
+        self.last_attempt = (ocp, res)
+        return res
+
+
+def _guess(seed, ns: int):
+    """Nodes and states of a continuation step: the start guess as given, then resampled."""
+    if seed.first or not hasattr(seed.result, "sol"):
+        return seed.x, seed.y, np.asarray(seed.p, float)
+    return (*resampled_guess(seed.result, ns), np.asarray(seed.result.p, float))
+
+
+def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, tol: float, max_iter: int,
+                           step: float = 0.2, min_step: float = 0.005, verbose: int = 0, log=None):
+    """Solve at mean Mach ``ocp.mean_mach`` from nodes ``x`` (m,), states ``y`` (n, m) and
+    parameters ``p`` (k,), then step it to ``target`` (steps x1.5 after a solve in <= 5
+    iterations, halved after a failure, down to ``min_step``).
+
+    Returns ``(ocp, engine result, steps)``: the last problem solved (or attempted, on
+    failure) and its result; ``steps`` lists (M_bar, success, iterations) of every attempt.
+    """
+    steps, path = [], _Path()
+
+    def solve(M, seed):
+        o = ocp if seed.first else dataclasses.replace(ocp, mean_mach=float(M))
+        xx, yy, pp = _guess(seed, o.n_switch)
+        r = engine_solve(o, periodic_bc(o, phase), xx, yy, pp, tol,
+                         max_iter if seed.first else min(max_iter, STEP_MAX_ITER), None, "continuation", verbose)
+        steps.append((o.mean_mach if seed.first else float(M), bool(r.success), int(r.niter)))
+        if log and not seed.first:
+            log(f"continuation: mean Mach {M:.4f}: {'ok' if r.success else 'failed'} ({r.niter} iterations)")
+        return path.record(o, r)
+
+    def rule(h, h_eff, r):
+        return (h * 1.5 if r.niter <= 5 else h) if r.success else h / 2.0
+
+    c = continuation(solve, ocp.mean_mach, target, dict(x=x, y=y, p=p), step=step, min_step=min_step,
+                     max_step=np.inf, predictor="none", step_rule=rule, max_solves=_MAX_SOLVES)
+    if not c.success:
+        o, r = path.last_attempt
+        return o, r, steps
+    return path.ocp_of[id(c.last)], c.last, steps
+
+
+def range_transversality(ocp: CruiseOCP, y0, y_end, p) -> float:
+    """R = H~(0) - J~ - nu M_bar, the derivative dJ~/d(ln r_f) of a fixed-r_f periodic extremal.
+
+    With x~' = r_f f and the mean Mach number held, dJ~/dr_f = int lam~^T f dtau
+    = (H~ - J~ - nu M_bar) / r_f (H~ is constant); R = 0 is the transversality condition of
+    the free-r_f problem.  R < 0: a longer period lowers J.  ``y0``, ``y_end``: (n,).
+    """
+    H0 = ocp.hamiltonian_value(np.asarray(y0, float)[:, None], ocp.throttle[0], p)[0]
+    return float(H0 - y_end[ocp.iJ] - ocp.nu(p) * ocp.mean_mach)
+
+
+def _r_f_rule(h, h_eff, r):
+    """Steps in ln r_f: x1.5 (at most ln 1.25) after <= 6 iterations, /1.5 after > 10, /2 after a failure."""
+    if not r.success:
+        return h / 2.0
+    if r.niter <= 6:
+        return min(1.5 * h, np.log(1.25))
+    return h / 1.5 if r.niter > 10 else h
+
+
+def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: int = 30, factor: float = 1.1,
+                            bounds=RANGE_BOUNDS, verbose: int = 0, log=None, sinks=None):
+    """From a converged fixed-r_f periodic solution to the free-r_f one.
+
+    r_f is stepped (first by ``factor``, in ln r_f) in the direction that lowers J (the sign of
+    :func:`range_transversality`), each step a fixed-r_f solve, until R changes sign; the
+    free-r_f problem (transversality H~ = J~ + nu M_bar) is then solved from the bracketing
+    solution at the secant estimate of r_f.  If R keeps its sign up to ``bounds`` (times the
+    starting r_f), J has no interior minimum in r_f there and no free-r_f optimum is returned.
+    A step that fails, or converges only by the engine's fallback (> 20 iterations), is halved;
+    below 0.5 % the path has stalled and the relaxed throttle probes the arcs there.  Every
+    solve of the path (fixed-r_f steps, the free-r_f solve) is streamed to ``sinks``.
+
+    Returns
+    -------
+    ocp : CruiseOCP   (free_range=True on success)
+    res : engine result or None
+    steps : list of dict   r_f_m, success, iterations, J_kg_m, transversality
+    message : str
+    """
+    o0, phase = prev["ocp"], prev["phase"]
+    x, y = strip_switch_nodes(prev.engine.x, prev.engine.y, prev["p"], o0.n_switch)
+    p = np.asarray(prev["p"], float)
+    r_f0 = o0.r_f(p)
+    R0 = range_transversality(o0, y[:, 0], prev.engine.y[:, -1], p)
+    steps = [dict(r_f_m=r_f0, success=True, iterations=0, J_kg_m=float(prev["J_kg_m"]), transversality=R0)]
+    direction = 1.0 if R0 < 0 else -1.0
+    bound = (bounds[1] if direction > 0 else bounds[0]) * r_f0
+    path = _Path()
+    start = dict(x=x, y=y, p=p, sol=None)
+    path.ocp_of[id(start)] = o0
+    # the bracket of the sign change: (ocp, x, y, p, R) of the last two accepted solutions
+    bracket = [(o0, x, y, p, R0)]
+
+    def solve(lam, seed):
+        on = dataclasses.replace(o0, r_f_m=float(r_f0 * np.exp(lam)))
+        xx, yy, pp = _guess(seed, on.n_switch)
+        r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), sinks,
+                         f"{prev['case']} (r_f continuation, {on.r_f_m:.0f} m)", verbose)
+        steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter)))
+        return path.record(on, r)
+
+    def accept(lam, r):
+        return r.niter <= 20  # more: converged only by the engine's fallback
+
+    def sign_changed(lam, r):
+        on = path.ocp_of[id(r)]
+        Rn = range_transversality(on, r.y[:, 0], r.y[:, -1], r.p)
+        steps[-1].update(J_kg_m=J_of(on, r), transversality=Rn)
+        if log:
+            log(f"range continuation: r_f {on.r_f_m:.0f} m, dJ~/dln r_f {Rn:+.3e} ({r.niter} iterations)")
+        bracket.append((on, *resampled_guess(r, on.n_switch), np.asarray(r.p, float), Rn))
+        return bool(np.sign(Rn) != np.sign(bracket[-2][4]))
+
+    c = continuation(solve, 0.0, np.log(bound / r_f0), start, step=np.log(factor), min_step=np.log(1.005),
+                     max_step=np.inf, predictor="none", step_rule=_r_f_rule, accept=accept, callback=sign_changed,
+                     skip_start=True, max_solves=_MAX_SOLVES)
+    o = path.ocp_of[id(c.last)]
+    if c.status == 0:
+        return o, None, steps, (f"dJ/dr_f of the fixed-r_f extremal keeps its sign from r_f = {r_f0:.0f} m "
+                                f"to the bound {o.r_f_m:.0f} m ({bounds} x r_f): no interior minimum in r_f there "
+                                f"(J {steps[0]['J_kg_m']:.7f} -> {steps[-1]['J_kg_m']:.7f} kg/m)")
+    if c.status != 4:
+        return o, None, steps, _stalled(o, c.last if c.last is not start else prev.engine, phase, steps,
+                                        direction, path.last_attempt[1])
+    # secant estimate of the zero of R in ln r_f, then the free-r_f problem from the nearer solution
+    (o1, x1, y1, p1, R1), (o2, x2, y2, p2, R2) = bracket[-2], bracket[-1]
+    l1, l2 = np.log(o1.r_f_m), np.log(o2.r_f_m)
+    r_est = float(np.exp(l2 - R2 * (l2 - l1) / (R2 - R1)))
+    o, x, y, p = (o1, x1, y1, p1) if abs(R1) < abs(R2) else (o2, x2, y2, p2)
+    of = dataclasses.replace(o, free_range=True, r_f_m=r_est)
+    pf = np.concatenate([p, [r_est / R_REF_M]])
+    r = engine_solve(of, periodic_bc(of, phase), x, y, pf, tol, max_iter, sinks, f"{prev['case']} (free r_f)", verbose)
+    steps.append(dict(r_f_m=float(of.r_f(r.p)) if r.success else r_est, success=bool(r.success),
+                      iterations=int(r.niter), free=True))
+    if not r.success:
+        return of, None, steps, f"the free-r_f solve from r_f = {r_est:.0f} m failed: {r.message}"
+    return of, r, steps, f"free r_f reached by continuation in r_f ({len(steps) - 2} fixed-r_f steps)"
+
+
+def _stalled(o: CruiseOCP, last_res, phase: str, steps: list, direction: float, failed) -> str:
+    """The message of an r_f continuation whose steps no longer converge, with the relaxed-throttle
+    probe of the arc structure at the last converged solution (appended to ``steps``)."""
+    J_last = [st["J_kg_m"] for st in steps if "J_kg_m" in st][-1]
+    # the relaxed problem has no switching point to pin the phase on
+    probe = probe_structure(o, last_res, lambda oo: periodic_bc(oo, "gamma0" if phase == "switch" else phase))
+    steps.append(dict(r_f_m=o.r_f_m, probe=probe))
+    return (f"the continuation in r_f stalled at r_f = {o.r_f_m:.0f} m (J {J_last:.7f} kg/m, still decreasing "
+            f"toward {'longer' if direction > 0 else 'shorter'} periods): steps of 0.5 % in r_f no longer converge "
+            f"directly (last: {failed.niter} iterations); " + probe["message"])
+
+
+def continuation_to_range(ocp: CruiseOCP, phase: str, res, target_m: float, tol: float = 1e-10,
+                          max_iter: int = 30, max_step: float = 0.05, min_step: float = 0.002):
+    """A free-r_f solution ``res`` of ``ocp`` with r_f then held fixed and stepped to ``target_m``
+    (steps in ln r_f of at most ``max_step``, halved on failure, down to ``min_step``).
+
+    Returns ``(ocp_fixed, engine result or None, steps)``; ``steps`` lists r_f_m, success and
+    iterations of every attempt.
+    """
+    p = np.asarray(res.p, float)
+    rf = float(ocp.r_f(p))
+    o = dataclasses.replace(ocp, free_range=False, r_f_m=rf) if ocp.free_range else ocp
+    x, y = resampled_guess(res, ocp.n_switch)
+    start = dict(x=x, y=y, p=p[:-1] if ocp.free_range else p, sol=None)
+    steps, path = [], _Path()
+    path.ocp_of[id(start)] = o
+    at_target = abs(np.log(target_m / rf)) < 1e-12  # then one solve there
+
+    def solve(lam, seed):
+        on = dataclasses.replace(o, r_f_m=float(rf * np.exp(lam)))
+        xx, yy, pp = _guess(seed, on.n_switch)
+        r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), None,
+                         f"r_f continuation to {target_m:.0f} m", 0)
+        steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter)))
+        return path.record(on, r)
+
+    def rule(h, h_eff, r):
+        return h if r.success else h / 2.0
+
+    c = continuation(solve, 0.0, np.log(target_m / rf), start, step=max_step, min_step=min_step, max_step=max_step,
+                     predictor="none", step_rule=rule, skip_start=not at_target, max_solves=_MAX_SOLVES)
+    ok = c.success and c.last is not start
+    return path.ocp_of[id(c.last)] if c.last is not None else o, c.last if ok else None, steps
+
+
+def r_f_second_order(ocp: CruiseOCP, res, phase: str, tol: float = 1e-10, rel: float = 0.03, name: str = "") -> dict:
+    """Is a free-r_f extremal a minimum of J over r_f?  The slope R = dJ~/d ln r_f
+    (:func:`range_transversality`) of the fixed-r_f extremals at r_f e^{-rel} and r_f e^{+rel}:
+    R_minus < 0 < R_plus is a minimum, R_minus > 0 > R_plus a maximum.
+
+    Returns a dict with ``kind`` ("minimum", "maximum" or "inconclusive"), ``R_minus``,
+    ``R_plus``, ``J_minus_kg_m``, ``J_plus_kg_m`` and ``sides`` (the two (ocp, engine result)
+    pairs, for a continuation from them; not JSON).
+    """
+    p = np.asarray(res.p, float)
+    rf = ocp.r_f(p)
+    x, y = resampled_guess(res, ocp.n_switch)
+    out, sides = dict(rel=rel, r_f_m=float(rf)), []
+    for sgn, key in ((-1, "minus"), (1, "plus")):
+        on = dataclasses.replace(ocp, free_range=False, r_f_m=float(rf * np.exp(sgn * rel)))
+        r = engine_solve(on, periodic_bc(on, phase), x, y, p[:-1], tol, STEP_MAX_ITER, None,
+                         f"{name} (fixed r_f {on.r_f_m:.0f} m, second-order check)", 0)
+        if not r.success:
+            out.update(kind="inconclusive", message=f"the fixed-r_f solve at {on.r_f_m:.0f} m failed: {r.message}")
+            out["sides"] = sides
+            return out
+        out[f"R_{key}"] = range_transversality(on, r.y[:, 0], r.y[:, -1], r.p)
+        out[f"J_{key}_kg_m"] = J_of(on, r)
+        sides.append((on, r))
+    Rm, Rp = out["R_minus"], out["R_plus"]
+    out["kind"] = "minimum" if Rm < 0 < Rp else "maximum" if Rm > 0 > Rp else "inconclusive"
+    out["sides"] = sides
+    return out
+
+
+def ensure_minimum_in_range(ocp: CruiseOCP, res, phase: str, name: str, tol: float, max_iter: int, sinks=None,
+                            log=None):
+    """A free-r_f extremal checked by :func:`r_f_second_order`; at a maximum of J, the continuation
+    in r_f (:func:`continuation_free_range`) is run from both sides and the lower minimum taken.
+
+    Returns ``(ocp, res, check)``; ``check`` is JSON-able, with ``kind`` of the returned extremal.
+    """
+    chk = r_f_second_order(ocp, res, phase, tol, name=name)
+    sides = chk.pop("sides")
+    if chk["kind"] != "maximum":
+        return ocp, res, chk
+    if log:
+        log(f"{name}: the free-r_f extremal at r_f = {chk['r_f_m']:.0f} m is a maximum of J over r_f; "
+            "continuation in r_f from both sides")
+    best, tried = None, []
+    for on, r in sides:
+        prev = CruiseResult(ocp=on, phase=phase, engine=r, p=np.asarray(r.p, float), case=name, J_kg_m=J_of(on, r))
+        o2, r2, steps, msg = continuation_free_range(prev, tol, max_iter, log=log, sinks=sinks)
+        tried.append(dict(start_r_f_m=on.r_f_m, message=msg, steps=steps))
+        if r2 is not None:
+            J2 = J_of(o2, r2)
+            if best is None or J2 < best[2]:
+                best = (o2, r2, J2)
+    chk["maximum_at"] = dict(r_f_m=chk["r_f_m"], J_kg_m=J_of(ocp, res))
+    chk["continuations"] = tried
+    if best is None:
+        chk["message"] = "; ".join(t["message"] for t in tried)
+        return ocp, res, chk
+    o2, r2, _ = best
+    chk2 = r_f_second_order(o2, r2, phase, tol, name=name)
+    chk2.pop("sides")
+    chk.update({k: chk2[k] for k in ("kind", "r_f_m", "R_minus", "R_plus", "J_minus_kg_m", "J_plus_kg_m")
+                if k in chk2})
+    return o2, r2, chk

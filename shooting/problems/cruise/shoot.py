@@ -1,0 +1,63 @@
+"""The engine call of the cruise problems and the node grids handed from one solve to the next.
+
+Every bang-bang solve of the package goes through :func:`engine_solve`: the multi-arc engine
+(:func:`shooting.engine.solve_bvp`, the switching points ``p[:n_switch]`` as unknowns, the
+Jacobian of ``bc`` by the engine's central differences) with the problem's telemetry metadata.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ...engine import Telemetry, solve_bvp
+from .ocp import CruiseOCP, arc_nodes
+
+__all__ = ["X_NAME", "engine_solve", "telemetry_for", "J_of", "resampled_guess", "strip_switch_nodes"]
+
+#: the independent variable of every cruise TPBVP
+X_NAME = "tau (r / r_f)"
+
+
+def telemetry_for(ocp: CruiseOCP, name: str, sinks=None, **problem) -> Telemetry:
+    """Telemetry of a solve of ``ocp`` named ``name`` (``problem``: further metadata)."""
+    return Telemetry(sinks=sinks, state_names=ocp.state_names, x_name=X_NAME, name=name,
+                     problem={"case": name, **problem}, model=ocp.cfg.as_dict())
+
+
+def engine_solve(ocp: CruiseOCP, bc, x, y, p, tol: float, max_iter: int, sinks, name: str, verbose: int = 0,
+                 **options):
+    """Solve the bang-bang problem ``ocp`` with boundary conditions ``bc`` from nodes ``x`` (m,),
+    node states ``y`` (n, m) and parameters ``p`` (k,).
+
+    ``tol`` is both the engine's continuity and boundary tolerance; ``options`` go to
+    :func:`~shooting.engine.solve_bvp` (e.g. ``rtol``, ``refine``).  Returns the engine result.
+    """
+    return solve_bvp(ocp.fun, bc, x, y, p, switches=list(range(ocp.n_switch)), tol=tol, bc_tol=tol,
+                     max_iter=max_iter, verbose=verbose,
+                     telemetry=telemetry_for(ocp, name, sinks, throttle_arcs=list(ocp.throttle)), **options)
+
+
+def J_of(ocp: CruiseOCP, res) -> float:
+    """J (kg/m) of an engine result of ``ocp``: the cost accumulator z_J at tau = 1."""
+    return float(res.y[ocp.iJ, -1] * ocp.scales.J_kg_m)
+
+
+def resampled_guess(res, ns: int, per_arc: int = 12):
+    """Nodes (m,) and node states (n, m) for the next solve of a continuation, from an engine result.
+
+    ``per_arc`` nodes evenly spaced in each arc (switching points excluded: the engine places
+    them from ``p``), states from the result's dense output, so that the nodes the engine
+    inserted for one step do not accumulate along the path.
+    """
+    x = arc_nodes(res.p[:ns], per_arc)
+    return x, np.asarray(res.sol(x), float)
+
+
+def strip_switch_nodes(x, y, p, ns: int):
+    """Nodes ``x`` (m,) and states ``y`` (n, m) without the nodes at the switching points
+    ``p[:ns]`` (the engine inserts those itself); the ends are kept."""
+    sw = p[:ns]
+    keep = np.ones(x.size, bool)
+    for s in sw:
+        keep &= np.abs(x - s) > 1e-12
+    keep[0] = keep[-1] = True
+    return x[keep], y[:, keep]

@@ -1,0 +1,230 @@
+"""The exact periodic and damped cruise TPBVPs solved by multiple shooting: one case, end to end.
+
+Each solve: the seed (parameterized trajectory, repaired to exact periodicity by the end of
+the burn r_d for the periodic cases; least-squares costates), the route that reaches the case
+(:mod:`~shooting.problems.cruise.routes`: from the seed, from the relaxed-throttle discovery, or
+by continuation from another case), then an independent DOP853 integration of the converged
+initial state that gives the histories and the necessary-condition checks
+(:func:`~shooting.problems.cruise.assess.assess`).  A converged extremal whose switching
+function has the wrong sign is reported as such (status WRONG_ARC_STRUCTURE), not as an optimum.
+Then, as asked: the minimum over r_f (free r_f), the re-solve under the 1976 standard and the
+comparison with the parameterized optimum.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from ...errors import InputError
+from ...models.config import DEFAULT, ModelConfig
+from .assess import assess
+from .cases import CASES
+from .compare import compare_with_parameterized, resolve_us1976
+from .conditions import integrate_solution, periodic_bc
+from .continuation import continuation_free_range, ensure_minimum_in_range
+from .result import MESSAGES, CruiseResult, CruiseStatus
+from .routes import (ROUTES, CaseSetup, SolveOptions, base_result, case_setup, check_route, discovery_summary,
+                     route_function)
+from .seed import ocp_for
+from .shoot import engine_solve, strip_switch_nodes
+
+__all__ = ["solve_case", "solve_free_range", "polish", "SolveOptions"]
+
+
+def _not_converged(out: CruiseResult, detail: str) -> CruiseResult:
+    out.update(status=CruiseStatus.NOT_CONVERGED, success=False, optimal=False,
+               message=MESSAGES[CruiseStatus.NOT_CONVERGED].format(detail=detail))
+    return out
+
+
+def _previous_solution(route: str, base: ModelConfig, opts: SolveOptions, seed_cache, solution_cache, log):
+    """The converged solution of case ``route`` that a continuation route starts from: taken from
+    ``solution_cache``, else the chain of default routes back to a seed solved in order."""
+    chain, r = [], route
+    while r in CASES and not (solution_cache is not None and r in solution_cache):
+        chain.append(r)
+        r = ROUTES[r]
+    prev = solution_cache[r] if r in CASES else None
+    for name in reversed(chain):
+        prev = _solve(name, base, opts, prev=prev, both_atmospheres=False, seed_cache=seed_cache,
+                      solution_cache=solution_cache, log=log)
+    return prev
+
+
+def _solve(name: str, base: ModelConfig, opts: SolveOptions, *, route=None, params=None, phase=None,
+           free_range=None, sinks=None, both_atmospheres=False, seed_cache=None, solution_cache=None, perturb=None,
+           log=None, compare=False, prev=None) -> CruiseResult:
+    """One case along ``route`` (default :data:`ROUTES`, checked by the caller); a continuation
+    route starts from ``prev``, the solution of the route's case (:func:`_previous_solution`)."""
+    case, cfg, sp, seed, defect0, t_seed = case_setup(name, base, params, free_range, seed_cache)
+    route = route or ROUTES[name]
+    if route in CASES and not prev.success:
+        raise InputError("route", f"the solution of {route} it starts from failed ({prev.message})",
+                         "a converged case")
+    s = CaseSetup(name, case, cfg, sp, seed, defect0, t_seed, opts=opts, phase=phase, sinks=sinks, log=log,
+                  perturb=perturb, prev=prev)
+    t0 = time.perf_counter()
+    reached = route_function(route)(s)
+    if reached.final is not None:
+        return reached.final
+    ocp, res, bc, phase = reached.ocp, reached.res, reached.bc, reached.phase
+    r_f_check = None
+    if res.success and ocp.free_range and case.kind == "periodic":  # a minimum over r_f, not just stationary
+        ocp, res, r_f_check = ensure_minimum_in_range(ocp, res, phase, name, opts.tol, opts.max_iter, sinks, log)
+        bc = periodic_bc(ocp, phase)
+    out = base_result(s, ocp=ocp, engine=res, seed_fit=reached.fit, solve_time_s=time.perf_counter() - t0,
+                      iterations=int(res.niter), nfev=int(res.nfev), engine_residual=float(res.residual_norm),
+                      phase=phase if case.kind == "periodic" else None, route=route,
+                      continuation=[dict(mean_mach=a, success=b, iterations=c) for a, b, c in reached.steps],
+                      seed=dict(params=sp, mean_mach=seed.mean_mach, costate_fit=reached.fit,
+                                repaired=case.kind == "periodic"))
+    if reached.disc is not None:
+        out["arc_discovery"] = discovery_summary(reached.disc)
+    if not res.success:
+        return _not_converged(out, res.message)
+    p = np.asarray(res.p, float)
+    assess(out, ocp, res.y[:, 0], p, case)
+    if r_f_check is not None:
+        out["r_f_second_order"] = r_f_check
+        if r_f_check["kind"] == "maximum" and out["status"] == CruiseStatus.OPTIMAL:
+            out.update(status=CruiseStatus.RANGE_MAXIMUM, success=False, optimal=False,
+                       message=MESSAGES[CruiseStatus.RANGE_MAXIMUM].format(detail=r_f_check.get("message", "")))
+    if solution_cache is not None and out.success:
+        solution_cache[name] = out
+    if both_atmospheres:
+        resolve_us1976(out, ocp, res, p, case, opts.tol, opts.max_iter, sinks, name, opts.verbose)
+    if compare and out.success and case.kind == "periodic":
+        out["parameterized"] = compare_with_parameterized(out, base, tol=opts.tol, log=log)
+    return out
+
+
+def _free_range_from(name: str, prev: CruiseResult, opts: SolveOptions, sinks, log) -> CruiseResult:
+    """The free-r_f extremal continued from the fixed-r_f solution ``prev``
+    (:func:`~.continuation.continuation_free_range`), assessed."""
+    if not prev.success:
+        return prev
+    t0 = time.perf_counter()
+    ocp, res, steps, msg = continuation_free_range(prev, opts.tol, opts.max_iter, verbose=opts.verbose, log=log,
+                                                   sinks=sinks)
+    out = CruiseResult({k: v for k, v in prev.items() if k not in ("checks", "histories", "y0", "p")})
+    out.update(route=f"{prev['route']} + r_f continuation", range_continuation=dict(steps=steps, message=msg),
+               solve_time_s=prev["solve_time_s"] + time.perf_counter() - t0)
+    if res is None:
+        return _not_converged(out, msg)
+    out.update(ocp=ocp, engine=res, iterations=int(res.niter), nfev=int(res.nfev),
+               engine_residual=float(res.residual_norm))
+    assess(out, ocp, res.y[:, 0], np.asarray(res.p, float), CASES[name])
+    return out
+
+
+def solve_free_range(name: str, base: ModelConfig = DEFAULT, *, prev: CruiseResult | None = None,
+                     tol: float = 1e-10, max_iter: int = 40, sinks=None, seed_cache=None, solution_cache=None,
+                     log=None, verbose: int = 0, **kw) -> CruiseResult:
+    """The free-r_f variant of a fixed-r_f periodic case (P1-P3): its fixed-r_f solution
+    (``prev``, or :func:`solve_case` with the keywords ``kw``), then the continuation in r_f
+    (:func:`~.continuation.continuation_free_range`).  Key ``range_continuation`` holds the r_f
+    path; without an interior minimum in r_f the result has status NOT_CONVERGED and says so.
+    (No re-solve under the 1976 standard for this variant.)"""
+    if prev is None:
+        prev = solve_case(name, base, tol=tol, max_iter=max_iter, both_atmospheres=False, seed_cache=seed_cache,
+                          solution_cache=solution_cache, log=log, verbose=verbose, **kw)
+    return _free_range_from(name, prev, SolveOptions(tol, max_iter, verbose=verbose), sinks, log)
+
+
+def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = None, params: dict | None = None,
+               phase: str | None = None, free_range: bool | None = None, tol: float = 1e-10, max_iter: int = 40,
+               nodes_per_arc: int = 10, sinks=None, both_atmospheres: bool = True, seed_cache: dict | None = None,
+               solution_cache: dict | None = None, perturb=None, verbose: int = 0, log=None,
+               compare: bool = False) -> CruiseResult:
+    """Solve one exact case.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`~.cases.CASES`.
+    base : ModelConfig
+        Model options (the case sets the speed of sound; the TPBVP uses ``atmosphere="smooth"``).
+    route : str, optional
+        ``"seed"`` (the bang-bang problem from the case's own parameterized seed, in the seed's
+        arc structure), ``"relaxed"`` (the arc structure discovered from the seed by the
+        relaxed-throttle continuation of :mod:`~shooting.problems.cruise.relaxed`, then polished
+        as the bang-bang problem; periodic cases, phase "gamma0"; result key ``arc_discovery``)
+        or another case's name (continuation from its solution: model change, then the mean
+        Mach stepped to this case's seed level).  Default :data:`~.routes.ROUTES`.
+    params : dict, optional
+        Seed parameter set (Table 5 keys); default the published set of the parameterization.
+    phase : {"gamma0", "switch", "free"}, optional
+        Periodic cases: phase condition (default :data:`~.cases.DEFAULT_PHASE`; continuation
+        routes use "switch").
+    free_range : bool, optional
+        Override the case's r_f (fixed or free); free for a fixed-r_f case: its fixed-r_f
+        solution continued in r_f (:func:`solve_free_range`).
+    tol : float
+        Engine tolerance (scaled continuity defects and boundary residuals).
+    max_iter, nodes_per_arc, verbose : int
+        Engine iterations of a solve from a seed, nodes per arc of a seed guess, engine verbosity
+        (grouped as :class:`~.routes.SolveOptions`).
+    sinks : telemetry sink(s), optional
+        Given to the final solve (and the us1976 re-solve).
+    both_atmospheres : bool
+        Also re-solve under the tabulated 1976 standard (continuation from the smooth solution).
+    seed_cache, solution_cache : dict, optional
+        Memos of prepared seeds and of solutions (continuation routes reuse them).
+    perturb : callable, optional
+        ``perturb(x, y, p) -> (x, y, p)`` applied to the initial guess (robustness tests).
+    log : callable, optional
+        ``log(text)`` for progress messages.
+    compare : bool
+        Periodic cases: also solve at the energy level of the parameterized optimum and compare
+        (:func:`~.compare.compare_with_parameterized`; result key ``parameterized``).
+
+    Returns
+    -------
+    CruiseResult
+    """
+    if free_range and name in CASES and CASES[name].kind == "damped":
+        raise InputError("free_range", "the damped case's r_f is part of its end conditions", "periodic cases")
+    if name not in CASES:
+        raise InputError("case", f"unknown case {name!r}", " | ".join(CASES))
+    opts = SolveOptions(tol, max_iter, nodes_per_arc, verbose)
+    check_route(route or ROUTES[name], CASES[name])
+    to_free = bool(free_range) and not CASES[name].free_range
+    prev = None
+    if (route or ROUTES[name]) in CASES:  # the variant continued to r_f free shares no solution
+        prev = _previous_solution(route or ROUTES[name], base, opts, seed_cache, None if to_free else solution_cache,
+                                  log)
+    common = dict(route=route, params=params, phase=phase, seed_cache=seed_cache, perturb=perturb, log=log, prev=prev)
+    if to_free:  # the fixed-r_f solution (no telemetry, no re-solve), then continued in r_f
+        return _free_range_from(name, _solve(name, base, opts, **common), opts, sinks, log)
+    return _solve(name, base, opts, free_range=free_range, sinks=sinks, both_atmospheres=both_atmospheres,
+                  solution_cache=solution_cache, compare=compare, **common)
+
+
+def polish(name: str, restart: dict, base: ModelConfig = DEFAULT, *, tol: float = 1e-10, max_iter: int = 20,
+           sinks=None, n_nodes: int = 12, seed_cache: dict | None = None, verbose: int = 0) -> CruiseResult:
+    """Re-converge a periodic case from a stored solution (``CruiseResult.summary()["restart"]``).
+
+    The initial state ``y0`` and parameters ``p`` are integrated forward to give the nodes; the
+    engine then converges in a few iterations.  The result is checked like :func:`solve_case`'s.
+    """
+    case, cfg, sp, seed, defect0, t_seed = case_setup(name, base, None, None, seed_cache)
+    if case.kind != "periodic":
+        raise InputError("case", f"{name!r} is not periodic", "periodic-P1 ... periodic-P4")
+    ocp = ocp_for(case, cfg, seed, cfg.vehicle.mass0_kg, tuple(restart["throttle"]))
+    ocp = dataclasses.replace(ocp, mean_mach=restart["mean_mach"], r_f_m=restart["r_f_m"])
+    y0, p = np.asarray(restart["y0"], float), np.asarray(restart["p"], float)
+    tr = integrate_solution(ocp, y0, p, per_arc=n_nodes)
+    x, idx = np.unique(np.round(tr["tau"], 13), return_index=True)
+    x, y = strip_switch_nodes(x, tr["Y"][:, idx], p, ocp.n_switch)
+    t0 = time.perf_counter()
+    res = engine_solve(ocp, periodic_bc(ocp, restart["phase"]), x, y, p, tol, max_iter, sinks, name, verbose)
+    s = CaseSetup(name, case, cfg, sp, seed, defect0, t_seed)
+    out = base_result(s, ocp=ocp, engine=res, solve_time_s=time.perf_counter() - t0, iterations=int(res.niter),
+                      nfev=int(res.nfev), engine_residual=float(res.residual_norm), phase=restart["phase"],
+                      route="restart", continuation=[], seed=dict(params=sp, mean_mach=seed.mean_mach, repaired=True))
+    if not res.success:
+        return _not_converged(out, res.message)
+    assess(out, ocp, res.y[:, 0], np.asarray(res.p, float), case)
+    return out
