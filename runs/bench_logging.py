@@ -102,7 +102,8 @@ def standin_problem(h0=30e3, mach=8.0, R=300e3, m=30, perturb=0.05):
     def solve(sink, trajectory=False):
         telemetry = Telemetry(sinks=sink, trajectory=trajectory, state_names=NAMES, x_name="range_m",
                               name="cruise_standin")
-        res = solve_bvp(fun, bc, x, y, p, telemetry=telemetry, max_iter=50)
+        res = solve_bvp(fun, bc, x, y, p, telemetry=telemetry, max_iter=50, tol=1e-10, newton_tol="tol",
+                        rtol=1e-10, atol=1e-12, steps_per_segment=1.0)
         return int(res.nfev), int(res.status)
 
     return solve

@@ -13,9 +13,10 @@ import sys
 
 from logging_tools import add_log_arguments, open_sinks
 
+from ..errors import InputError, check_range
 from ..problems.cruise import CASES, ROUTES, solve_case
 from ..study.exact import format_result, write_outputs
-from ._common import add_model_arguments, dumps, model_from_args
+from ._common import add_model_arguments, dumps, model_from_args, number
 
 __all__ = ["register", "run", "JSON_KEYS"]
 
@@ -42,18 +43,68 @@ def register(sub):
     p.add_argument("--out", metavar="DIR", help="also write <case>.json and <case>.png (histories) here")
     p.add_argument("--compare", action="store_true",
                    help="periodic cases: also solve at the parameterized optimum's energy level and compare")
+    p.add_argument("--method", choices=("newton", "hybr", "lm"), default="newton",
+                   help="root solver of every shooting solve: the built-in sparse Newton (default), or "
+                        "scipy.optimize.root's 'hybr' / 'lm' with the analytic shooting Jacobian")
+    p.add_argument("--mean-mach", type=number("[6, inf)"), metavar="M",
+                   help="periodic cases: the energy level (range-mean Mach number), reached by continuation "
+                        "from the case's own level")
+    p.add_argument("--range-km", type=number("(0, inf) km"), metavar="R",
+                   help="periodic cases: the fixed range r_f (km), reached by continuation; damped-P5 with "
+                        "--periods: the total range of the chain (km)")
+    p.add_argument("--drawdown", type=number("[0, 1]"), metavar="PHI",
+                   help="damped-P5: the specific-energy drawdown over one period as a fraction of what the "
+                        "engine-off glide loses (1: the glide, 0: energy-neutral)")
+    p.add_argument("--periods", type=number("[1, inf)", int), metavar="K",
+                   help="damped-P5: K consecutive damped periods (K.E./P.E. matched at every cycle boundary)")
     add_log_arguments(p)
     add_model_arguments(p)
     p.set_defaults(func=run)
 
 
+def _check_args(args):
+    """One-line errors (exit 2) for values out of range and flags that do not fit the case."""
+    damped = CASES[args.case].kind == "damped"
+    if args.drawdown is not None:
+        check_range("--drawdown", args.drawdown, 0.0, 1.0)
+    if args.periods is not None:
+        check_range("--periods", args.periods, 1, None)
+    if args.range_km is not None:
+        check_range("--range-km", args.range_km, 0.0, None, "km", lo_open=True)
+    if args.mean_mach is not None:
+        check_range("--mean-mach", args.mean_mach, 6.0, None)
+    if damped and args.mean_mach is not None:
+        raise InputError("--mean-mach", "applies to the periodic cases only", "periodic-P1 .. periodic-P4")
+    if not damped and (args.drawdown is not None or args.periods is not None):
+        raise InputError("--drawdown/--periods", "apply to damped-P5 only", "damped-P5")
+
+
+def _solve_options(args) -> dict:
+    """Keyword arguments of :func:`~shooting.problems.cruise.solve_case` from the flags given."""
+    opts = {}
+    if args.method != "newton":
+        opts["method"] = args.method
+    if args.mean_mach is not None:
+        opts["mean_mach"] = args.mean_mach
+    if args.range_km is not None and CASES[args.case].kind != "damped":
+        opts["range_m"] = 1e3 * args.range_km
+    return opts
+
+
 def run(args) -> int:
     cfg = model_from_args(args)
+    _check_args(args)
+    damped_family = CASES[args.case].kind == "damped" and (args.drawdown is not None or args.periods is not None)
     with open_sinks(mcap=args.mcap, rrd=args.rrd, name=f"solve-{args.case}") as sink:
         progress = None if args.json else (lambda s: print(s, file=sys.stderr, flush=True))
-        res = solve_case(args.case, cfg, sinks=sink, both_atmospheres=not args.no_us1976, log=progress,
-                         compare=args.compare, route=None if args.route == "default" else args.route,
-                         free_range=True if args.free_range else None)
+        if damped_family:
+            from ..study.damped import solve_damped_from_args
+
+            res = solve_damped_from_args(args, cfg, sinks=sink, log=progress)
+        else:
+            res = solve_case(args.case, cfg, sinks=sink, both_atmospheres=not args.no_us1976, log=progress,
+                             compare=args.compare, route=None if args.route == "default" else args.route,
+                             free_range=True if args.free_range else None, **_solve_options(args))
     if args.out:
         write_outputs(res, args.out)
     if args.json:

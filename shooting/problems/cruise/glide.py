@@ -21,7 +21,7 @@ from ...models.energy import ke_pe_ratio, specific_energy_J_kg
 from ...models.vehicle import heating_rate_W_cm2, load_factor
 from ..averages import range_mean
 from .seed import SeedTrajectory
-from .shoot import X_NAME
+from .shoot import ENGINE_OPTIONS, X_NAME
 
 __all__ = ["solve_glide"]
 
@@ -65,7 +65,8 @@ def solve_glide(cfg: ModelConfig, x0, h_f: float, gamma_f: float, ratio0: float,
     guess[3] = x0[3]  # no fuel burnt
     y = guess / scale[:, None]
     tel = Telemetry(sinks=sinks, name="damped-P5 glide", state_names=["h~", "V~", "gamma~", "m~"], x_name=X_NAME)
-    res = solve_bvp(fun, bc, tau, y, np.array([a0, 0.0, 0.0]), tol=tol, max_iter=40, telemetry=tel)
+    res = solve_bvp(fun, bc, tau, y, np.array([a0, 0.0, 0.0]), tol=tol, max_iter=40, telemetry=tel,
+                    **ENGINE_OPTIONS)
     out = dict(success=bool(res.success), message=res.message, iterations=int(res.niter))
     if not res.success:
         return out

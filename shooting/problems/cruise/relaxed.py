@@ -36,7 +36,7 @@ from ...engine import Telemetry, solve_bvp
 from ...errors import InputError
 from .ocp import CruiseOCP, arc_nodes
 from .seed import augmented_seed_states, costate_seed
-from .shoot import X_NAME
+from .shoot import ENGINE_OPTIONS, X_NAME
 
 __all__ = ["RelaxedCruise", "relaxed_guess", "solve_relaxed", "arc_structure", "discover_arcs",
            "probe_structure", "EPS_SCHEDULE", "ARC_NAMES"]
@@ -152,7 +152,7 @@ def solve_relaxed(ocp: CruiseOCP, bc_factory, x, y, p, eps_abs, *, tol: float = 
         t0 = time.perf_counter()
         tel = Telemetry(sinks=sinks, state_names=o1.state_names, x_name=X_NAME, name=f"{name} eps={eps:.3g}",
                         model=o1.cfg.as_dict(), problem={"case": name, "relaxed_eps": float(eps)})
-        r = solve_bvp(prob.fun, bc, x, y, p, tol=tol, bc_tol=tol, max_iter=max_iter, telemetry=tel)
+        r = solve_bvp(prob.fun, bc, x, y, p, tol=tol, bc_tol=tol, max_iter=max_iter, telemetry=tel, **ENGINE_OPTIONS)
         step = dict(eps=float(eps), success=bool(r.success), iterations=int(r.niter), message=r.message,
                     time_s=time.perf_counter() - t0)
         if log:

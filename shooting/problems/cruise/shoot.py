@@ -11,10 +11,15 @@ import numpy as np
 from ...engine import Telemetry, solve_bvp
 from .ocp import CruiseOCP, arc_nodes
 
-__all__ = ["X_NAME", "engine_solve", "telemetry_for", "J_of", "resampled_guess", "strip_switch_nodes"]
+__all__ = ["X_NAME", "ENGINE_OPTIONS", "engine_solve", "telemetry_for", "J_of", "resampled_guess", "strip_switch_nodes"]
 
 #: the independent variable of every cruise TPBVP
 X_NAME = "tau (r / r_f)"
+
+#: the engine settings every cruise solve uses unless it overrides them: ``tol`` is a bound on the
+#: scaled continuity defects and boundary residuals (``newton_tol="tol"``, not an rms-residual
+#: bound), DOP853 at rtol 1e-10 / atol 1e-12, one integrator step per segment to place the nodes
+ENGINE_OPTIONS = dict(newton_tol="tol", rtol=1e-10, atol=1e-12, steps_per_segment=1.0)
 
 
 def telemetry_for(ocp: CruiseOCP, name: str, sinks=None, **problem) -> Telemetry:
@@ -33,7 +38,8 @@ def engine_solve(ocp: CruiseOCP, bc, x, y, p, tol: float, max_iter: int, sinks, 
     """
     return solve_bvp(ocp.fun, bc, x, y, p, switches=list(range(ocp.n_switch)), tol=tol, bc_tol=tol,
                      max_iter=max_iter, verbose=verbose,
-                     telemetry=telemetry_for(ocp, name, sinks, throttle_arcs=list(ocp.throttle)), **options)
+                     telemetry=telemetry_for(ocp, name, sinks, throttle_arcs=list(ocp.throttle)),
+                     **{**ENGINE_OPTIONS, **options})
 
 
 def J_of(ocp: CruiseOCP, res) -> float:
