@@ -7,7 +7,9 @@ handed to one solver) the file is finished by ``finish``; :func:`open_sinks`
 makes its sinks with ``close_on_finish=False`` and closes them when its ``with``
 block ends.  :meth:`FileSink.close` finishes the file on every path: a run that
 was started but not finished gets a final record with ``status: null``,
-``success: false`` and a message saying why.
+``success: false`` and a message saying why; one ended by SIGINT or SIGTERM gets
+``status: -1`` (:data:`INTERRUPTED`, as the engine's) and a warning log line, whichever of
+the solver or the file closes it.
 """
 from __future__ import annotations
 
@@ -21,10 +23,14 @@ from typing import Any, Mapping
 import numpy as np
 
 from ._signals import critical
+from .labels import PHYSICAL_KEY
 
 __all__ = ["FileSink", "split_record", "as_states"]
 
 _OPEN: "weakref.WeakSet[FileSink]" = weakref.WeakSet()
+
+#: the status of a run ended by SIGINT or SIGTERM (the engine's ``Status.INTERRUPTED``)
+INTERRUPTED = -1
 
 #: keys of an iterate or final record that hold arrays of states
 STATE_KEYS = ("nodes", "trajectory")
@@ -36,10 +42,13 @@ def as_states(d) -> dict:
 
 
 def split_record(record: Mapping[str, Any]) -> tuple[dict, dict]:
-    """Split a record into its scalar part and its state part (``nodes``, ``trajectory``, ``p``)."""
+    """Split a record into its scalar part and its state part (``nodes``, ``trajectory``, ``p``,
+    and ``physical``: named ``(K,)`` arrays of physical quantities a problem adds)."""
     scalars, states = {}, {}
     for k, v in record.items():
         if k in STATE_KEYS and v is not None:
+            states[k] = as_states(v)
+        elif k == PHYSICAL_KEY and isinstance(v, Mapping):
             states[k] = as_states(v)
         elif k == "p" and v is not None:
             states[k] = np.asarray(v)
@@ -65,6 +74,7 @@ class FileSink:
         self.closed = False
         self.n_iterates = 0  # iterates of the current run
         self.info: dict = {}
+        self._said_interrupted = False
         self._t0 = time.perf_counter()
         self._last_ns = 0
         _OPEN.add(self)
@@ -77,9 +87,9 @@ class FileSink:
 
     @property
     def label(self) -> str:
-        """Human label of the current run: the problem name if any, else the sink name."""
+        """Human label of the current run: the problem name (or case) if any, else the solver or sink name."""
         problem = self.info.get("problem") or {}
-        return str(problem.get("name") or self.info.get("solver") or self.name)
+        return str(problem.get("name") or problem.get("case") or self.info.get("solver") or self.name)
 
     # -- the Sink protocol ------------------------------------------------------------------
     def start(self, info: Mapping[str, Any]) -> None:
@@ -91,6 +101,7 @@ class FileSink:
             self.run += 1
             self.active = True
             self.n_iterates = 0
+            self._said_interrupted = False
             self._t0 = time.perf_counter()
             self.info = {
                 "solver": "unknown", "problem": {}, "options": {}, "model": None,
@@ -114,6 +125,7 @@ class FileSink:
         if self.closed:
             return
         with critical():
+            self._said_interrupted |= "interrupt" in str(text).lower()
             self._log(str(level), str(text))
 
     def finish(self, final: Mapping[str, Any]) -> None:
@@ -127,26 +139,40 @@ class FileSink:
             fin.setdefault("success", fin["status"] == 0)
             fin.setdefault("message", "")
             fin.setdefault("niter", self.n_iterates)
+            msg = str(fin["message"] or "")
+            if (fin["status"] == INTERRUPTED and not self._said_interrupted
+                    and ("interrupt" in msg.lower() or "SIG" in msg or "Terminated" in msg)):
+                self._log("warning", f"solve interrupted (status {INTERRUPTED}): {msg}")
+            self._log("info", f"{self.label}: finished with status {fin['status']} "
+                              f"({'success' if fin['success'] else 'not converged'}) after {fin['niter']} "
+                              f"iteration(s): {msg}")
             self._finish(fin)
             self.active = False
         if self.close_on_finish:
             self.close()
 
     # -- closing ----------------------------------------------------------------------------
-    def _abort(self, reason: str) -> None:
-        self._log("error", f"solve aborted: {reason}")
-        self._finish({"status": None, "success": False, "message": f"aborted: {reason}",
-                      "niter": self.n_iterates})
+    def _abort(self, reason: str, interrupted: bool = False) -> None:
+        if interrupted:
+            self._log("warning", f"solve interrupted: {reason}")
+            self._finish({"status": INTERRUPTED, "success": False, "message": f"interrupted: {reason}",
+                          "niter": self.n_iterates})
+        else:
+            self._log("error", f"solve aborted: {reason}")
+            self._finish({"status": None, "success": False, "message": f"aborted: {reason}",
+                          "niter": self.n_iterates})
         self.active = False
 
-    def close(self, reason: str | None = None) -> None:
-        """Finish the file (idempotent); an unfinished run is recorded as aborted for ``reason``."""
+    def close(self, reason: str | None = None, *, interrupted: bool = False) -> None:
+        """Finish the file (idempotent); an unfinished run is recorded as aborted for ``reason``
+        (status None), or with ``interrupted`` (SIGINT, SIGTERM) as interrupted (status
+        :data:`INTERRUPTED`, with a warning log line)."""
         if self.closed:
             return
         with critical():
             try:
                 if self.active:
-                    self._abort(reason or "the log was closed before the solver called finish")
+                    self._abort(reason or "the log was closed before the solver called finish", interrupted)
             finally:
                 self.closed = True
                 _OPEN.discard(self)

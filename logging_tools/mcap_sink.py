@@ -6,12 +6,14 @@ File layout (``mcap>=1.6``, profile ``""``, message encoding ``json``)::
     Metadata "package"        version, git revision, platform (logging_tools.provenance)
     Metadata "solver"/"problem"/"model"/"options"   one set per run, key "run"
     Chunk (zstd)              Schema + Channel records, /solver/config
-    Chunk (zstd) ...          one per iterate: /solver/iterate, /solver/trajectory, /log
+    Chunk (zstd) ...          one per iterate: /solver/iterate, /solver/trajectory, /log,
+                              /plot/convergence, /plot/trajectory
     Metadata "result"         per run: status, success, message, niter
-    Chunk (zstd)              /solver/final
+    Chunk (zstd)              /solver/final, /plot/final
     DataEnd, summary, Footer  written by close()
 
-Topics and schemas: :mod:`logging_tools.schemas`.  Arrays are base64 of their
+Topics and schemas: :mod:`logging_tools.schemas`; the ``/plot/*`` channels carry plain JSON
+numbers for Foxglove's Plot panel (:mod:`logging_tools.plain`).  Arrays are base64 of their
 little-endian bytes (:mod:`logging_tools.encoding`), exact to the bit.
 
 Each iterate ends with ``Writer.flush()``, which closes the chunk in progress
@@ -27,9 +29,12 @@ from typing import Any, Mapping
 
 from mcap.writer import CompressionType, Writer
 
-from . import encoding
+import json
+
+from . import encoding, plain
 from ._filesink import FileSink, split_record
-from .provenance import git_revision, package_version, provenance, utc_now
+from .labels import PHYSICAL_KEY
+from .provenance import git_revision, package_version, provenance, revision_text, utc_now
 from .schemas import LOG_LEVELS, TOPICS, schema_bytes
 
 __all__ = ["McapSink"]
@@ -102,16 +107,31 @@ class McapSink(FileSink):
         self._write("/solver/config", {
             **{k: v for k, v in info.items() if k not in ("run",)},
             "run": run, "label": self.label, "package": "shooting", "version": package_version(),
-            "git_revision": rev, "git_dirty": dirty, "started_utc": utc_now(),
+            "git_revision": rev, "git_dirty": dirty, "revision": revision_text(), "started_utc": utc_now(),
         })
         self._writer.flush()
+
+    def _plot_states(self, topic, states, iteration=None):
+        traj = states.get("trajectory") or states.get("nodes")
+        payload = plain.trajectory_payload(self.run, self.label, traj, states.get(PHYSICAL_KEY),
+                                           list(self.info["state_names"]), str(self.info["x_name"]), iteration)
+        if payload is not None:
+            self._write_plain(topic, payload)
+
+    def _write_plain(self, topic, payload):
+        t = self._now_ns()
+        self._writer.add_message(self._channels[topic], log_time=t, publish_time=t, sequence=self._seq[topic],
+                                 data=json.dumps(payload, separators=(",", ":"), allow_nan=False).encode())
+        self._seq[topic] += 1
 
     def _iterate(self, record):
         scalars, states = split_record(record)
         self._write("/solver/iterate", {**scalars, "run": self.run})
+        self._write_plain("/plot/convergence", plain.convergence_payload(self.run, self.label, record))
         if states and self.iterate_trajectories:
             self._write("/solver/trajectory", {**states, "run": self.run,
                                                "iteration": record["iteration"]})
+            self._plot_states("/plot/trajectory", states, record["iteration"])
         self._writer.flush()
 
     def _log(self, level, text):
@@ -128,6 +148,7 @@ class McapSink(FileSink):
         self._writer.add_metadata("result", _meta_strings(self.run, {
             k: scalars[k] for k in ("status", "success", "message", "niter")}))
         self._write("/solver/final", {**scalars, **states, "run": self.run})
+        self._plot_states("/plot/final", {k: v for k, v in states.items() if k != "nodes"} or states)
         self._writer.flush()
 
     def _close(self):

@@ -7,8 +7,9 @@
 
 A file holds one or more solves (*runs*); :class:`Recording` forwards
 ``iterations``, ``final``, ``config`` to its last run, and ``runs`` lists all.
-A truncated MCAP file (a killed writer) is read up to its last complete chunk;
-``Recording.complete`` is then False and ``Recording.warning`` says what was lost.
+A file cut at any byte (a killed writer), MCAP or rerun, is read up to its last complete
+record (chunk, frame); ``Recording.complete`` is then False and ``Recording.warning`` says in
+one line what was lost (a file cut before its first solve gives a recording with no runs).
 Files that are missing, empty or not telemetry raise
 :class:`logging_tools.errors.LogFileError` naming the file.
 """
@@ -17,7 +18,6 @@ from __future__ import annotations
 import io
 import os
 import struct
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,21 +29,38 @@ from .errors import LogFileError
 from .schemas import TOPICS
 
 __all__ = ["load", "load_mcap", "load_rrd", "Recording", "Run", "iterations_table", "named_states",
-           "run_to_json", "recording_to_json"]
+           "stacked_keys", "run_to_json", "recording_to_json", "rrd_complete_prefix"]
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 RRD_MAGIC = b"RRF2"  # rerun's file header (RRF2 since 0.2x)
 
 
+def stacked_keys(names) -> tuple[str, str]:
+    """The keys of the abscissa and of the stacked ``(n, K)`` states in :func:`named_states`:
+    ``("x", "y")``, or ``"_x"`` / ``"_y"`` when a state itself is named ``x`` / ``y``."""
+    names = set(names or ())
+    return ("_x" if "x" in names else "x"), ("_y" if "y" in names else "y")
+
+
 def named_states(states: dict | None, names: list[str]) -> dict | None:
-    """``{"x", "y", ...}`` plus one ``(K,)`` entry per state name (views into ``y``)."""
+    """The abscissa, the stacked states and one ``(K,)`` entry per state name (views into ``y``).
+
+    The abscissa and the stacked ``(n, K)`` array are under ``"x"`` and ``"y"``
+    (:func:`stacked_keys`: under ``"_x"`` / ``"_y"`` when a state is named ``x`` or ``y``, so
+    that no state is lost); further named arrays of the record follow.
+    """
     if states is None:
         return None
     y = np.atleast_2d(np.asarray(states.get("y", np.empty((0, 0)))))
-    out = {k: states[k] for k in ("x", "y") if k in states}
+    kx, ky = stacked_keys(names[: y.shape[0]])
+    out = {}
+    if "x" in states:
+        out[kx] = states["x"]
+    if "y" in states:
+        out[ky] = states["y"]
     for i in range(y.shape[0]):
         out[names[i] if i < len(names) else f"y{i}"] = y[i]
-    out.update({k: v for k, v in states.items() if k not in out})
+    out.update({k: v for k, v in states.items() if k not in ("x", "y") and k not in out})
     return out
 
 
@@ -122,6 +139,23 @@ class Run:
         return str(self.config.get("label") or (self.config.get("problem") or {}).get("name")
                    or self.config.get("solver") or f"run {self.index}")
 
+    @property
+    def physical(self) -> dict | None:
+        """The physical quantities of the final trajectory (``range_km``, ``altitude_km``, ...),
+        when the problem sent them."""
+        return None if self.final is None else self.final.get("physical")
+
+    @property
+    def seed(self) -> dict | None:
+        """The states of the first iterate (the seed): its ``physical`` block if any, else its
+        named trajectory or nodes; None when no iterate carried states (MCAP only)."""
+        if not self.trajectories:
+            return self.seed_plot
+        first = self.trajectories[min(self.trajectories)]
+        return first.get("physical") or first.get("trajectory") or first.get("nodes")
+
+    seed_plot: dict | None = None  #: the seed as plotted in a rerun file (``range_km`` and quantities)
+
     def _named(self):
         if self.final is not None:
             for key in ("trajectory", "nodes"):
@@ -174,9 +208,9 @@ def load(path) -> Recording:
             head = f.read(8)
     except OSError as exc:
         raise LogFileError(p, f"cannot read: {exc.strerror or exc}", "an existing .mcap or .rrd file") from None
-    if head.startswith(MCAP_MAGIC[:6]):
+    if head.startswith(MCAP_MAGIC[:6]) or (head and MCAP_MAGIC.startswith(head)):
         return load_mcap(p)
-    if head.startswith(RRD_MAGIC[:3]):
+    if head.startswith(RRD_MAGIC[:3]) or (head and RRD_MAGIC.startswith(head[:4])):
         return load_rrd(p)
     raise LogFileError(p, "not an MCAP or rerun file (unknown leading bytes)" if head else "empty file",
                        "a .mcap or .rrd file written by logging_tools")
@@ -216,6 +250,9 @@ def load_mcap(path) -> Recording:
         data = p.read_bytes()
     except OSError as exc:
         raise LogFileError(p, f"cannot read: {exc.strerror or exc}", "an existing .mcap file") from None
+    if len(data) < len(MCAP_MAGIC) and data and MCAP_MAGIC.startswith(data):
+        return _empty(p, "mcap", f"{p}: truncated MCAP file: cut after {len(data)} byte(s), inside the "
+                                 "leading magic; nothing to replay")
     if not data.startswith(MCAP_MAGIC):
         raise LogFileError(p, "not an MCAP file (bad magic)", "a .mcap file written by logging_tools")
     good, cut_opcode, n_chunks = _complete_prefix(data)
@@ -242,8 +279,11 @@ def load_mcap(path) -> Recording:
         if not footer:  # (after the footer only the closing magic can be missing)
             raise LogFileError(p, f"corrupt MCAP file: {exc}", "a .mcap file written by logging_tools") from None
     if not channels and not runs:
-        raise LogFileError(p, "no telemetry channels (truncated before the first chunk, or not a "
-                              "logging_tools file)", "a .mcap file written by logging_tools")
+        if not footer:
+            return _empty(p, "mcap", _truncation_message(p, data, good, cut_opcode, n_chunks,
+                                                         _recording(p, "mcap", {}, metadata)), metadata)
+        raise LogFileError(p, "no telemetry channels (not a logging_tools file)",
+                           "a .mcap file written by logging_tools")
     unknown = set(channels.values()) - set(TOPICS)
     if unknown and not runs:
         raise LogFileError(p, f"not a logging_tools file (topics {sorted(unknown)})",
@@ -253,6 +293,11 @@ def load_mcap(path) -> Recording:
         out.complete = False
         out.warning = _truncation_message(p, data, good, cut_opcode, n_chunks, out)
     return out
+
+
+def _empty(p: Path, fmt: str, warning: str, metadata: dict | None = None) -> Recording:
+    """The recording of a file cut before its first solve: no runs, a warning."""
+    return Recording(path=p, format=fmt, runs=[], metadata=metadata or {}, complete=False, warning=warning)
 
 
 def _truncation_message(p, data, good, cut_opcode, n_chunks, rec: Recording) -> str:
@@ -316,79 +361,6 @@ def _recording(p: Path, fmt: str, runs: dict, metadata: dict) -> Recording:
     return Recording(path=p, format=fmt, runs=ordered, metadata=metadata)
 
 
-# ---------------------------------------------------------------------------------------- rerun
-def load_rrd(path) -> Recording:
-    """Read a rerun recording written by :class:`~logging_tools.rerun_sink.RerunSink`.
-
-    Reads the exact records (``AnyValues(json=...)``) of the ``solver/config``,
-    ``convergence`` and ``solver/final`` entities and the ``TextLog`` of ``log``
-    (``rerun.chunk.RrdReader``); the plotted ``Scalars`` are not needed.
-    """
-    from rerun.chunk import RrdReader
-
-    p = Path(os.fspath(path))
-    if not p.is_file():
-        raise LogFileError(p, "no such file", "an existing .rrd file")
-    try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            chunks = RrdReader(p).stream().to_chunks()
-    except Exception as exc:  # noqa: BLE001 - the reader raises several binding-level types
-        raise LogFileError(p, f"unreadable rerun file: {exc}".splitlines()[0],
-                           "a .rrd file written by logging_tools") from None
-    footer = not any("footer" in str(w.message).lower() for w in caught)
-    runs: dict[int, Run] = {}
-    metadata: dict[str, Any] = {}
-    rows = []  # (order key, topic, json text)
-    for ch in chunks:
-        ent = ch.entity_path.lstrip("/")
-        prefix, _, rest = ent.partition("/") if ent.startswith("run_") else ("", "", ent)
-        run = int(prefix[4:]) if prefix else 0
-        topic = {"solver/config": "/solver/config", "convergence": "/solver/iterate",
-                 "solver/final": "/solver/final", "log": "/log"}.get(rest)
-        if topic is None:
-            continue
-        rb = ch.to_record_batch()
-        names = rb.schema.names
-        if topic != "/log" and "json" not in names:  # the static series names of "convergence"
-            continue
-        it = rb.column(names.index("iteration")).to_pylist() if "iteration" in names else [None] * rb.num_rows
-        if topic == "/log":
-            texts = rb.column(names.index("TextLog:text")).to_pylist()
-            levels = (rb.column(names.index("TextLog:level")).to_pylist()
-                      if "TextLog:level" in names else [[None]] * rb.num_rows)
-            for i, t, lv in zip(it, texts, levels):
-                rows.append(((run, i if i is not None else -1), "/log", (run, (lv or [None])[0], t[0])))
-            continue
-        col = rb.column(names.index("json")).to_pylist()
-        for i, js in zip(it, col):
-            rows.append(((run, i if i is not None else -1), topic, js[0]))
-    order = {"/solver/config": 0, "/solver/iterate": 1, "/log": 2, "/solver/final": 3}
-    rows.sort(key=lambda r: (r[0][0], order[r[1]], r[0][1]))
-    for _, topic, payload in rows:
-        if topic == "/log":
-            run, level, text = payload
-            _run(runs, run).logs.append((str(level or "INFO").lower().replace("warn", "warning"), text))
-        else:
-            _add_message(runs, topic, payload)
-    if not runs:
-        raise LogFileError(p, "no solver records (not written by logging_tools?)",
-                           "a .rrd file written by logging_tools")
-    first = runs[min(runs)].config
-    metadata["package"] = {k: first.get(k) for k in ("package", "version", "git_revision", "git_dirty")}
-    out = _recording(p, "rrd", runs, metadata)
-    unfinished = [r.index for r in out.runs if r.final is None]
-    if not footer or unfinished:
-        out.complete = False
-        iters = [r.records[-1]["iteration"] for r in out.runs if r.records]
-        out.warning = (f"{p}: incomplete rerun recording (writer killed?): "
-                       f"{'no footer; ' if not footer else ''}"
-                       f"{f'last recorded iteration {iters[-1]}' if iters else 'no iterate recorded'}; "
-                       + (f"run(s) {unfinished} have no final record" if unfinished
-                          else "every run has its final record"))
-    return out
-
-
 # ---------------------------------------------------------------------------------------- JSON
 def _plain(v):
     """A JSON-safe copy: arrays to lists, non-finite floats to None."""
@@ -407,26 +379,30 @@ def _plain(v):
     return v
 
 
-def _named_only(states: dict | None):
-    """Named arrays of a states dict, without the stacked ``y``."""
+def _named_only(states: dict | None, names=()):
+    """Named arrays of a states dict, without the stacked ``(n, K)`` array (a state named ``y``
+    stays: :func:`stacked_keys`)."""
     if states is None:
         return None
-    return {k: v for k, v in states.items() if k != "y"}
+    ky = stacked_keys(names)[1]
+    return {k: v for k, v in states.items() if k != ky}
 
 
 def run_to_json(run: Run) -> dict:
     """``{"index", "label", "config", "iterations", "final", "logs"}``, JSON-safe.
 
     ``iterations`` is a list of records (iteration, residual_norm, residual_norms,
-    step_norm, wall_time_s, ...); ``final`` has status, success, message, niter
-    and ``trajectory``/``nodes`` as named arrays (``x`` and one list per name).
+    step_norm, wall_time_s, ...); ``final`` has status, success, message, niter,
+    ``trajectory``/``nodes`` as named arrays (``x`` and one list per name) and, when the
+    problem sent it, ``physical`` (range_km, altitude_km, ...); ``seed``: the first iterate's
+    states (physical if any).
     """
     final = None
     if run.final is not None:
-        final = {k: (_named_only(v) if k in ("trajectory", "nodes") and isinstance(v, dict) else v)
-                 for k, v in run.final.items()}
+        final = {k: (_named_only(v, run.state_names) if k in ("trajectory", "nodes") and isinstance(v, dict)
+                     else v) for k, v in run.final.items()}
     return _plain({"index": run.index, "label": run.label, "config": run.config,
-                   "iterations": run.records, "final": final,
+                   "iterations": run.records, "final": final, "seed": run.seed,
                    "logs": [{"level": lv, "text": t} for lv, t in run.logs]})
 
 
@@ -447,3 +423,6 @@ def recording_to_json(rec: Recording) -> dict:
         "metadata": {**last["config"], "package": rec.metadata.get("package", {})},
         "runs": runs,
     })
+
+
+from ._rrd_reader import load_rrd, rrd_complete_prefix  # noqa: E402  (it uses the helpers above)

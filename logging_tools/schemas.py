@@ -10,7 +10,13 @@ topic                       schema name           one message per
 ``/solver/trajectory``      ``shooting.Trajectory``  iterate with node/dense states
 ``/solver/final``           ``shooting.Final``    solve (``finish``, or an abort)
 ``/log``                    ``foxglove.Log``      ``log(level, text)`` call
+``/plot/convergence``       ``shooting.PlotConvergence``  iterate, plain numbers
+``/plot/trajectory``        ``shooting.PlotTrajectory``   iterate with states, plain numbers
+``/plot/final``             ``shooting.PlotTrajectory``   solve: final trajectory, plain numbers
 ==========================  ====================  =====================================
+
+The ``/plot/*`` channels (:mod:`logging_tools.plain`) repeat, as JSON numbers Foxglove can
+plot, what the exact ``/solver/*`` records hold as base64.
 
 Every message carries ``run`` (0-based index of the solve within the file).
 Arrays are ``{"dtype", "shape", "data"}`` objects (see :mod:`logging_tools.encoding`).
@@ -20,7 +26,7 @@ The validator implements the subset of JSON Schema used here: ``type``,
 ``enum``, ``oneOf``, ``anyOf``, ``minimum``, ``maximum``, ``minItems``, local
 ``$ref`` and ``contentEncoding: base64``.  The stored schemas have their
 references inlined, so that readers without ``$ref`` support understand them.  (A full ``jsonschema`` dependency is
-not worth it for five fixed schemas.)
+not worth it for a few fixed schemas.)
 """
 from __future__ import annotations
 
@@ -94,6 +100,7 @@ def _schema(title: str, description: str, properties: dict, required: list, extr
 
 
 _INT = {"type": "integer", "minimum": 0}
+_NUMBERS = {"type": "array", "items": {"type": ["number", "null"]}}
 _OBJ = {"type": "object"}
 
 SCHEMAS: dict[str, dict] = {
@@ -155,6 +162,23 @@ SCHEMAS: dict[str, dict] = {
         ["status", "success", "message", "niter"],
         extra=True,
     ),
+    "shooting.PlotConvergence": _schema(
+        "shooting.PlotConvergence",
+        "Plain numbers of one iterate for plotting: norms and their log10, further numeric keys "
+        "(null where not finite)",
+        {"label": {"type": "string"}, "iteration": _INT},
+        ["label", "iteration"],
+        extra=True,
+    ),
+    "shooting.PlotTrajectory": _schema(
+        "shooting.PlotTrajectory",
+        "Plain numbers of a trajectory for plotting: one array of numbers per quantity (units in "
+        "the names; x_name names the abscissa field), states: the solver's own states by name",
+        {"label": {"type": "string"}, "iteration": _INT, "x_name": {"type": "string"},
+         "states": {"type": "object", "additionalProperties": _NUMBERS}},
+        ["label", "x_name"],
+        extra=True,
+    ),
     "foxglove.Log": {
         "title": "foxglove.Log",
         "description": "A log message",
@@ -186,6 +210,9 @@ TOPICS: dict[str, str] = {
     "/solver/trajectory": "shooting.Trajectory",
     "/solver/final": "shooting.Final",
     "/log": "foxglove.Log",
+    "/plot/convergence": "shooting.PlotConvergence",
+    "/plot/trajectory": "shooting.PlotTrajectory",
+    "/plot/final": "shooting.PlotTrajectory",
 }
 
 #: ``log(level, text)`` level names -> foxglove.LogLevel values (unknown names: 0)

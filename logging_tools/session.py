@@ -184,9 +184,11 @@ def open_sinks(mcap=None, rrd=None, name: str = "solve", extra_sinks: Sequence[S
         _signals.state.closing = True
         try:
             reason = _reason(*exc_info)
+            interrupted = exc_info[0] is not None and (issubclass(exc_info[0], KeyboardInterrupt)
+                                                      or isinstance(exc_info[1], _signals.Terminated))
             for s in file_sinks:
                 try:
-                    s.close(reason)
+                    s.close(reason, interrupted=interrupted)
                 except Exception as err:  # noqa: BLE001 - finish the other files anyway
                     print(f"{name}: could not finish {s.path}: {err}", file=sys.stderr)
             if exc_info[0] is not None and not issubclass(exc_info[0], Exception) and file_sinks:

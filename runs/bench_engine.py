@@ -58,7 +58,8 @@ class _Counted:
 def _ours(pr, rtol, jac=True):
     fun = _Counted(pr.fun)
     res = solve_bvp(fun, pr.bc, pr.x, pr.y, pr.p, fun_jac=pr.fun_jac if jac else None,
-                    bc_jac=pr.bc_jac if jac else None, rtol=rtol, atol=rtol * 1e-2, tol=max(1e-12, rtol))
+                    bc_jac=pr.bc_jac if jac else None, rtol=rtol, atol=rtol * 1e-2, tol=max(1e-12, rtol),
+                    newton_tol="tol", steps_per_segment=1.0)  # matched accuracy: the integrator's rtol
     return res, fun.n
 
 

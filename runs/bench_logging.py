@@ -20,8 +20,9 @@ Configurations, interleaved and repeated:
 
 Per session (open the files, the solves, close) it records the wall time, the
 process CPU time (all threads, so rerun's background writer is counted), and
-the time spent inside the sink calls on the solver's thread plus opening and
-closing the files (timed directly, hence free of the solve's run-to-run noise,
+the time spent inside the sink calls on the solver's thread (with, for the cruise
+case, the conversion of every record to physical quantities by
+``shooting.problems.cruise.telemetry.PhysicalSink``) plus opening and closing the files (timed directly, hence free of the solve's run-to-run noise,
 which on a shared machine exceeds the logging cost of a long solve).  The
 overhead ratio reported against the 10 % goal is that direct time over the
 median ``off`` solve time; the wall and CPU ratios are given beside it.
@@ -109,9 +110,35 @@ def standin_problem(h0=30e3, mach=8.0, R=300e3, m=30, perturb=0.05):
     return solve
 
 
+#: seconds spent converting records to physical quantities (the cruise sink adapter), per session
+CONVERT = collections.Counter()
+
+
+def _time_physical_conversion():
+    """Count the cruise adapter's conversion (it runs before the timed sinks) as logging time."""
+    from shooting.problems.cruise.telemetry import PhysicalSink
+
+    if getattr(PhysicalSink, "_bench_timed", False):
+        return
+    inner = PhysicalSink._with_physical
+
+    def timed(self, record):
+        t0 = time.perf_counter()
+        try:
+            return inner(self, record)
+        finally:
+            CONVERT["s"] += time.perf_counter() - t0
+            CONVERT["calls"] += 1
+
+    PhysicalSink._with_physical = timed
+    PhysicalSink._bench_timed = True
+
+
 def cruise_problem(case="periodic-P1"):
     """``solve(sink, trajectory) -> nfev`` for an exact cruise case (seed prepared once)."""
     from shooting.problems.cruise import solve_case
+
+    _time_physical_conversion()
 
     cache: dict = {}
 
@@ -128,6 +155,7 @@ def session(cfg, solve, n_solves, out_dir: Path) -> dict:
     rrd = out_dir / f"{cfg}.rrd" if cfg in ("rrd", "both", "both+iterates") else None
     iterates = cfg == "both+iterates"
     nfev, status = 0, set()
+    CONVERT.clear()
     c0, t0 = time.process_time(), time.perf_counter()
     cm = open_sinks(mcap=mcap, rrd=rrd, name="bench", rrd_iterates=iterates)
     sink = cm.__enter__()
@@ -143,9 +171,10 @@ def session(cfg, solve, n_solves, out_dir: Path) -> dict:
         cm.__exit__(None, None, None)
         t_close = time.perf_counter() - t1
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    in_sink = sum(timed.seconds.values())
+    in_sink = sum(timed.seconds.values()) + CONVERT["s"]
     return {"wall_s": wall, "cpu_s": cpu, "nfev": nfev, "status": sorted(status),
-            "sink_calls_s": in_sink, "open_close_s": t_open + t_close, "logging_s": in_sink + t_open + t_close,
+            "sink_calls_s": in_sink, "physical_conversion_s": CONVERT["s"],
+            "open_close_s": t_open + t_close, "logging_s": in_sink + t_open + t_close,
             "per_call_ms": {k: 1e3 * timed.seconds[k] / timed.calls[k] for k in timed.calls},
             "file_bytes": sum(p.stat().st_size for p in (mcap, rrd) if p is not None)}
 
@@ -158,7 +187,8 @@ def bench(solve, configs, repeats, n_solves):
             for c in configs:
                 runs[c].append(session(c, solve, n_solves, Path(tmp)))
     med = {c: {k: statistics.median(r[k] for r in runs[c])
-               for k in ("wall_s", "cpu_s", "logging_s", "sink_calls_s", "open_close_s")} for c in configs}
+               for k in ("wall_s", "cpu_s", "logging_s", "sink_calls_s", "physical_conversion_s", "open_close_s")}
+           for c in configs}
     off_wall, off_cpu = med["off"]["wall_s"], med["off"]["cpu_s"]
     out = {"solves_per_session": n_solves, "repeats": repeats, "configs": {}}
     for c in configs:
@@ -207,6 +237,7 @@ def _print(title, r):
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="the fast stand-in only")
+    p.add_argument("--cruise-only", action="store_true", help="the cruise TPBVP periodic-P1 only")
     p.add_argument("--repeats", type=int, default=None)
     p.add_argument("--out", default=str(ROOT / "runs" / "out" / "bench_logging.json"))
     args = p.parse_args(argv)
@@ -217,12 +248,13 @@ def main(argv=None) -> int:
                     "load_average_1min_at_start": os.getloadavg()[0]},
         "goal": "overhead_ratio <= 0.10 at default settings (config 'both')",
     }
-    standin = standin_problem()
     rep = args.repeats or 3
-    result["standin_single"] = bench(standin, fast, rep, 1)
-    result["standin_batch"] = bench(standin, fast, rep, 5)
-    _print("stand-in, single sessions", result["standin_single"])
-    _print("stand-in, 5 solves per session", result["standin_batch"])
+    if not args.cruise_only:
+        standin = standin_problem()
+        result["standin_single"] = bench(standin, fast, rep, 1)
+        result["standin_batch"] = bench(standin, fast, rep, 5)
+        _print("stand-in, single sessions", result["standin_single"])
+        _print("stand-in, 5 solves per session", result["standin_batch"])
     if not args.quick:
         cruise = cruise_problem()
         result["cruise_P1"] = bench(cruise, ["off", "mcap", "rrd", "both"], args.repeats or 3, 1)

@@ -17,6 +17,9 @@ from shooting.study.exact import format_result, write_outputs
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=os.path.join("runs", "out"))
+    ap.add_argument("--family", action="store_true",
+                    help="also the drawdown family phi = 0, 0.5, 1 (docs/damped.md); writes <DIR>/damped_family.json "
+                         "and the phi = 0 restart state used by the tests")
     args = ap.parse_args(argv)
     logs = os.path.join(args.out, "logs")
     os.makedirs(logs, exist_ok=True)
@@ -25,6 +28,21 @@ def main(argv=None):
         res = solve_case("damped-P5", sinks=sink, log=lambda s: print(s, file=sys.stderr, flush=True))
     write_outputs(res, os.path.join(args.out, "exact"))
     print(format_result(res))
+    if args.family:
+        import json
+
+        from shooting.study.damped import format_damped, solve_family
+        from shooting.study.output import dumps
+
+        fam = solve_family([0.0, 0.5, 1.0], log=lambda s: print(s, file=sys.stderr, flush=True))
+        with open(os.path.join(args.out, "damped_family.json"), "w") as f:
+            f.write(dumps([r.summary() for r in fam], indent=1))
+        for r in fam:
+            print(format_damped(r))
+        if fam[0]["success"]:
+            path = os.path.join(os.path.dirname(__file__), "..", "tests", "problems", "data", "damped_phi0_restart.json")
+            with open(path, "w") as f:
+                json.dump(dict(drawdown=0.0, **fam[0].summary()["restart"]), f)
     return 0 if res["success"] else 1
 
 

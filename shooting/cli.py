@@ -16,7 +16,7 @@ from logging_tools.errors import LogFileError
 
 from .errors import InputError
 
-COMMANDS = ["trim", "steady", "table5", "table2", "solve", "replay", "reproduce"]
+COMMANDS = ["trim", "steady", "table5", "table2", "solve", "sweep", "replay", "reproduce"]
 
 
 class _Parser(argparse.ArgumentParser):

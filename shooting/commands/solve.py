@@ -15,6 +15,7 @@ from logging_tools import add_log_arguments, open_sinks
 
 from ..errors import InputError, check_range
 from ..problems.cruise import CASES, ROUTES, solve_case
+from ..problems.cruise.cases import MEAN_MACH_RANGE, check_level
 from ..study.exact import format_result, write_outputs
 from ._common import add_model_arguments, dumps, model_from_args, number
 
@@ -46,7 +47,7 @@ def register(sub):
     p.add_argument("--method", choices=("newton", "hybr", "lm"), default="newton",
                    help="root solver of every shooting solve: the built-in sparse Newton (default), or "
                         "scipy.optimize.root's 'hybr' / 'lm' with the analytic shooting Jacobian")
-    p.add_argument("--mean-mach", type=number("[6, inf)"), metavar="M",
+    p.add_argument("--mean-mach", type=number(f"[{MEAN_MACH_RANGE[0]:g}, {MEAN_MACH_RANGE[1]:g}]"), metavar="M",
                    help="periodic cases: the energy level (range-mean Mach number), reached by continuation "
                         "from the case's own level")
     p.add_argument("--range-km", type=number("(0, inf) km"), metavar="R",
@@ -69,10 +70,9 @@ def _check_args(args):
         check_range("--drawdown", args.drawdown, 0.0, 1.0)
     if args.periods is not None:
         check_range("--periods", args.periods, 1, None)
-    if args.range_km is not None:
-        check_range("--range-km", args.range_km, 0.0, None, "km", lo_open=True)
-    if args.mean_mach is not None:
-        check_range("--mean-mach", args.mean_mach, 6.0, None)
+    # the model's envelope (MEAN_MACH_RANGE: the fits' Mach >= 6 plus a cycle's swing, the
+    # parameterized envelope's M0 <= 16; r_f > 0)
+    check_level(args.mean_mach, None if args.range_km is None else 1e3 * args.range_km, model_from_args(args))
     if damped and args.mean_mach is not None:
         raise InputError("--mean-mach", "applies to the periodic cases only", "periodic-P1 .. periodic-P4")
     if not damped and (args.drawdown is not None or args.periods is not None):
@@ -105,6 +105,11 @@ def run(args) -> int:
             res = solve_case(args.case, cfg, sinks=sink, both_atmospheres=not args.no_us1976, log=progress,
                              compare=args.compare, route=None if args.route == "default" else args.route,
                              free_range=True if args.free_range else None, **_solve_options(args))
+    if damped_family:
+        from ..study.damped import format_damped
+
+        print(dumps(res.summary(), indent=2) if args.json else format_damped(res))
+        return 0 if res["success"] else 1
     if args.out:
         write_outputs(res, args.out)
     if args.json:

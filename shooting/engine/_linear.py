@@ -5,7 +5,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 
-__all__ = ["LinearSolver"]
+__all__ = ["LinearSolver", "singular_below"]
 
 
 class LinearSolver:
@@ -65,3 +65,14 @@ class LinearSolver:
         if self.singular:
             return spl.lsqr(self.J, rhs, atol=1e-15, btol=1e-15, iter_lim=10 * self.J.shape[0])[0]
         return self.lu.solve(rhs)
+
+
+def singular_below(rtol):
+    """The reciprocal condition number below which a Jacobian from an integration at ``rtol``
+    counts as singular: ``10 min(rtol, 1e-10)`` (at least 1e-14).
+
+    A looser integration does not make a well-posed but ill-conditioned shooting
+    matrix (a boundary layer cut into many growing segments) singular: its
+    Newton step is still a contraction, which the monotonicity test checks.
+    """
+    return max(1e-14, 10.0 * min(rtol, 1e-10))

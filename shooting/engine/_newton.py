@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._linear import LinearSolver
+from ._linear import LinearSolver, singular_below
 from ._outcome import Outcome, failure_status, is_converged
 from ._result import Status
 from ._trust_region import dogleg_point, updated_radius
@@ -170,6 +170,18 @@ class _Newton:
         self.refinements += 1
         return z
 
+    def split_growth(self, z, ev, segs):
+        """Cut the segments ``segs`` of ``ev`` into pieces by the growth of their ``Phi``."""
+        sh, opts = self.sh, self.opts
+        new, z2 = sh.split_by_growth(z, segs, ev.growth, opts.max_growth)
+        if new.m > opts.max_nodes:  # not enough room: halve them instead
+            return self.split(z, segs, "ill-conditioned segments")
+        self.log("info", f"ill-conditioned segments: cutting {len(segs)} segment(s) by growth, "
+                 f"{sh.m} -> {new.m} nodes")
+        self.sh = new
+        self.refinements += 1
+        return z2
+
     def can_split(self, count):
         return (self.opts.refine and self.refinements < self.opts.max_refinements
                 and self.sh.m + count <= self.opts.max_nodes)
@@ -228,7 +240,9 @@ class _Newton:
                 segs = _long_segments(ev, self.opts)
                 if not segs or not self.can_split(len(segs)):
                     return z, ev
-                why = "ill-conditioned segments"
+                z = self.split_growth(z, ev, segs)
+                ev = self._evaluate(self.sh, z, True)
+                continue
             z = self.split(z, segs, why)
             ev = self._evaluate(self.sh, z, True)
 
@@ -265,7 +279,7 @@ class _Newton:
             segs = _long_segments(self.ev, self.opts)
             if segs and self.can_split(len(segs)):
                 return self.split_ill_conditioned(segs)
-            self.lin = LinearSolver(self.ev.J, max(1e-14, 10.0 * self.sh.rtol))
+            self.lin = LinearSolver(self.ev.J, singular_below(self.sh.rtol))
             self.fresh = True
         z, ev, lin = self.z, self.ev, self.lin
         w = 1.0 / (1.0 + np.abs(z))
@@ -301,7 +315,7 @@ class _Newton:
 
     def split_ill_conditioned(self, segs):
         """Split the segments ``segs`` whose transition matrix grew beyond ``max_growth``."""
-        self.z = self.split(self.z, segs, "ill-conditioned segments")
+        self.z = self.split_growth(self.z, self.ev, segs)
         return self.refresh()
 
     # -- damped Newton -------------------------------------------------------

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from . import _rk
+from . import _pins, _rk
 from ._model import UserFunctionError
 
 __all__ = ["Geometry", "Shooting", "Evaluation"]
@@ -181,6 +181,8 @@ class Shooting:
         self.warm = None  # per-segment warm-start steps
         self.step_cap = None  # a lower step limit for trial evaluations
         self.start_projection = None  # (n, n): a segment starting at x = a starts from B y (singular term)
+        self.pin_boundary = False  # satisfy one-variable boundary conditions exactly (see pinned)
+        self.pins = None  # (rows, columns, coefficients) of those conditions, from the last Jacobian
 
     # -- layout -------------------------------------------------------------
     @property
@@ -197,6 +199,14 @@ class Shooting:
     def with_geometry(self, geom):
         new = Shooting(self.model, self.bc, geom, self.n, self.k, self.rtol, self.atol, self.max_steps)
         new.start_projection = self.start_projection
+        new.pin_boundary = self.pin_boundary
+        if self.pins is not None and geom.m == self.m:
+            new.pins = self.pins
+        elif self.pins is not None:  # the columns of y(b) move with the number of nodes
+            rows, cols, coef = self.pins
+            n = self.n
+            cols = np.where(cols >= n, cols + n * (geom.m - self.m), cols)
+            new.pins = (rows, cols, coef)
         return new
 
     # -- integration --------------------------------------------------------
@@ -259,8 +269,13 @@ class Shooting:
             ev.failure, ev.exception = "exception", exc
         return ev
 
+    def pinned(self, z):
+        """``z`` with its one-variable boundary conditions satisfied exactly (:func:`._pins.pinned`)."""
+        return _pins.pinned(self, z)
+
     def _evaluate(self, ev, jac):
         n, k, m = self.n, self.k, self.m
+        ev.z = self.pinned(ev.z)
         Y, p = self.unpack(ev.z)
         x = self.geom.x(p)
         ev.x = x
@@ -336,6 +351,8 @@ class Shooting:
         n, k, m = self.n, self.k, self.m
         N = n * m + k
         dya, dyb, dys, dp = self.bc.jac(Y[:, 0], Y[:, -1], p, ys, r0)
+        if self.pin_boundary:
+            self.pins = _pins.pins_of(self.n, self.m, dya, dyb, dys, dp)
         bc_blocks = [dya, dyb] + [dys[:, :, j] for j in range(self.geom.n_switch)] + [dp]
         data = np.concatenate([Phi.ravel(), np.full((m - 1) * n, -1.0), G.ravel(),
                                np.concatenate(bc_blocks, axis=1).ravel()])
@@ -388,6 +405,28 @@ class Shooting:
         """(new Shooting, new z) with a node in the middle of each segment of ``segs``."""
         segs = np.unique(np.asarray(segs, int))
         return self.insert(z, segs, np.full(segs.size, 0.5), self.midpoints(z, segs))
+
+    def split_by_growth(self, z, segs, growth, max_growth, safety=1.5, max_pieces=64):
+        """(new Shooting, new z) with each segment of ``segs`` cut into equal pieces by its growth.
+
+        A segment whose transition matrix has ``||Phi||_inf = g > max_growth``
+        is cut into ``ceil(safety log g / log max_growth)`` pieces (at least 2,
+        at most ``max_pieces``), so that each piece grows by about
+        ``max_growth^(1/safety)`` when the growth rate is uniform.  The new node
+        states interpolate the node states linearly: the flow across a segment
+        that grows this much is what cannot be trusted.
+        """
+        segs = np.asarray(segs, int)
+        g = np.maximum(np.asarray(growth, float)[segs], max_growth * 1.0001)
+        with np.errstate(all="ignore"):
+            ratio = np.log(g) / np.log(max_growth)
+        pieces = np.clip(np.ceil(safety * np.where(np.isfinite(ratio), ratio, max_pieces)), 2,
+                         max_pieces).astype(int)
+        rep = np.repeat(segs, pieces - 1)
+        taus = np.concatenate([np.arange(1, q) / q for q in pieces])
+        Y, _ = self.unpack(z)
+        y0, y1 = Y[:, rep].T, Y[:, rep + 1].T
+        return self.insert(z, rep, taus, y0 + taus[:, None] * (y1 - y0))
 
     def insert(self, z, segs, taus, ynew):
         """(new Shooting, new z) with nodes at ``taus`` of segments ``segs`` with states ``ynew`` (K, n)."""

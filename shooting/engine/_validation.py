@@ -117,6 +117,9 @@ class Settings:
     reuse_jacobian: bool
     root_options: dict | None
     rms_tol: float | None = None
+    derived_rtol: bool = False  # rtol and atol derived from tol (they may be tightened)
+    derived_newton_tol: bool = False  # the Newton tolerance follows rtol
+    derived_bc_tol: bool = False  # bc_tol follows the Newton tolerance
 
 
 def _integer(name, v, lo):
@@ -136,6 +139,8 @@ def check_options(*, method, root_methods, tol, bc_tol, rtol, atol, max_growth, 
     ``tol`` itself (no residual check), None the integrator's ``rtol``.
     """
     tol = positive("tol", tol)
+    derived = dict(derived_rtol=rtol is None and atol is None, derived_newton_tol=newton_tol is None,
+                   derived_bc_tol=bc_tol is None)
     if rtol is not None:
         rtol = positive("rtol", rtol)
     if atol is not None:
@@ -160,7 +165,8 @@ def check_options(*, method, root_methods, tol, bc_tol, rtol, atol, max_growth, 
     return Settings(method=method, tol=tol, bc_tol=bc_tol, rtol=rtol, atol=atol, max_growth=max_growth,
                     max_iter=max_iter, max_steps=max_steps, max_nodes=max_nodes, fallback=methods,
                     verbose=verbose, refine=bool(refine), steps_per_segment=steps_per_segment,
-                    reuse_jacobian=bool(reuse_jacobian), root_options=root_options, rms_tol=rms_tol)
+                    reuse_jacobian=bool(reuse_jacobian), root_options=root_options, rms_tol=rms_tol,
+                    **derived)
 
 
 def check_state_names(state_names, n):

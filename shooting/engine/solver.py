@@ -32,9 +32,9 @@ from ..errors import InputError
 __all__ = ["solve_bvp", "ROOT_METHODS"]
 
 
-def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-10, max_nodes=1000,
-              verbose=0, bc_tol=None, *, method="newton", rtol=1e-10, atol=1e-12, newton_tol="tol", max_iter=50,
-              max_steps=10000, switches=None, refine=True, max_growth=1e4, steps_per_segment=1.0,
+def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3, max_nodes=1000,
+              verbose=0, bc_tol=None, *, method="newton", rtol=None, atol=None, newton_tol=None, max_iter=50,
+              max_steps=10000, switches=None, refine=True, max_growth=1e4, steps_per_segment=None,
               reuse_jacobian=True, root_options=None, fallback=True,
               sinks=None, telemetry=None, trajectory=False, state_names=None, x_name="x", name=None,
               problem_info=None, model=None):
@@ -79,10 +79,11 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
         ``dbc_dp`` (n+k, k) [, ``dbc_dys`` (n+k, n, n_switch)]].  Default: central
         differences.
     tol : float
-        Convergence: every scaled continuity defect ``|c_i| / (1 + |y_{i+1}|)``
-        at most ``tol`` and (method ``"newton"``) the next Newton correction,
-        scaled by ``1 + |z|``, at most ``tol``.  The error of the solution is
-        then set by the integrator tolerance ``rtol``.
+        scipy's meaning (default 1e-3): a bound on ``rms_residuals``, the RMS
+        of the relative residual of the dense solution on each interval.  The
+        integrator tolerances are derived from it (``rtol``, ``atol``) and
+        tightened while some interval exceeds it; with ``newton_tol="tol"`` (the
+        legacy meaning) it is the tolerance of the Newton test instead.
     max_nodes : int
         Maximum number of nodes after refinement.
     verbose : {0, 1, 2}
@@ -99,13 +100,16 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
         Local error tolerances of the DOP853 integrator; None derives them from
         ``tol``: ``rtol = clip(1e-3 tol, 1e-13, 1e-6)``, ``atol = 1e-2 rtol``.
     newton_tol : float, None or "tol"
-        ``"tol"`` (default): ``tol`` is the tolerance of the Newton test (scaled
-        continuity defects) and ``rms_residuals`` is not checked.  None or a
-        number: scipy's meaning of ``tol``, a bound on ``rms_residuals`` (nodes
-        are inserted where it is exceeded, up to ``max_nodes``, else status 1),
-        and the Newton test uses ``newton_tol`` (None: the integrator's ``rtol``).
-        scipy's defaults are ``tol=1e-3, rtol=None, atol=None, newton_tol=None,
-        steps_per_segment=None``.
+        None (default) or a number: scipy's meaning of ``tol``, a bound on
+        ``rms_residuals``; the Newton test (scaled continuity defects and
+        correction) uses ``newton_tol`` (None: the integrator's ``rtol``, which
+        follows it when tightened).  While ``rms_residuals > tol``: derived
+        ``rtol``/``atol`` are tightened by the excess and the solve restarts from
+        the converged iterate; given ones (or at the floor 1e-13): nodes are
+        inserted in those intervals, up to ``max_nodes``, else status 1.
+        ``"tol"``: the legacy meaning, ``tol`` is the tolerance of the Newton test
+        and ``rms_residuals`` is not checked (the cruise problems pass
+        ``newton_tol="tol", rtol=1e-10, atol=1e-12, steps_per_segment=1.0``).
     max_iter : int
         Maximum Newton iterations (``"newton"``) or the iteration budget of root.
     max_steps : int
@@ -122,12 +126,15 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-1
         Target number of integrator steps per segment: nodes are inserted
         (never removed) so that all segments, integrated in lockstep, finish in
         about this many steps (1 is fastest: one vectorized step for all
-        segments).  None disables the placement.
+        segments).  None (default) disables the placement: the given nodes are
+        used as given unless a segment cannot be integrated or its transition
+        matrix grows beyond ``max_growth``.
     reuse_jacobian : bool
         Keep the Jacobian while the simplified Newton contraction is below 0.1
         (each such iteration costs one state-only integration).
     max_growth : float
-        A segment whose transition matrix has ``||Phi||_inf > max_growth`` is split.
+        A segment whose transition matrix has ``||Phi||_inf = g > max_growth`` is
+        cut into ``ceil(1.5 log g / log max_growth)`` equal pieces.
     root_options : dict, optional
         ``options`` passed to :func:`scipy.optimize.root`.
     fallback : bool, str or sequence of str
@@ -274,6 +281,7 @@ def _shooting_system(fun, bc, fun_jac, bc_jac, x, y, p, switches, settings):
     bcs = BoundaryConditions(bc, bc_jac, n, k, n_switch=ns if switches is not None else None)
     check_first_calls(umodel, bcs, geom, y, p, n, k, ns)
     sh = Shooting(umodel, bcs, geom, n, k, settings.rtol, settings.atol, max_steps=settings.max_steps)
+    sh.pin_boundary = settings.rms_tol is not None
     return sh, y, p
 
 
@@ -287,22 +295,43 @@ def _newton_options(s):
 
 
 def _solve(sh, z0, settings, record):
-    """The solve, then node insertion while ``rms_residuals > tol``: ``(Outcome, fallback info)``."""
+    """The solve, then scipy's accuracy requirement ``rms_residuals <= tol``: ``(Outcome, fallback info)``.
+
+    While some interval has ``rms_residuals > tol``: with derived integrator
+    tolerances, ``rtol`` (and ``atol``, and a derived Newton tolerance) is
+    tightened by the observed excess and the solve restarts from the converged
+    iterate on the same nodes (the defect of a shooting solution is the
+    integrator's, not the mesh's); with ``rtol`` given, or once ``rtol`` is at
+    its floor, nodes are inserted in the offending intervals.
+    """
     out, info = _solve_once(sh, z0, settings, record)
     for _ in range(MAX_RMS_ROUNDS):
-        if out.status != Status.CONVERGED or settings.rms_tol is None or not settings.refine:
+        if out.status != Status.CONVERGED or settings.rms_tol is None:
             break
-        bad = _rms_violations(out, settings.rms_tol)
-        if bad is None or not bad.size:
+        rms = _rms_of_outcome(out)
+        if rms is None:
             break
-        if out.sh.m + bad.size > settings.max_nodes:
+        bad = np.flatnonzero(~(rms <= settings.rms_tol))
+        if not bad.size:
+            break
+        worst = float(np.nanmax(rms)) if np.any(np.isfinite(rms)) else np.inf
+        tighter = _tightened(settings, worst) if settings.derived_rtol else None
+        if tighter is not None:
+            record.log("info", f"rms residual {worst:.2e} above tol {settings.rms_tol:g}: rtol "
+                       f"{settings.rtol:.1e} -> {tighter.rtol:.1e}")
+            settings = tighter
+            sh2, z2 = out.sh.loosened(settings.rtol, settings.atol), out.z
+        elif not settings.refine:
+            break
+        elif out.sh.m + bad.size > settings.max_nodes:
             out = Outcome(Status.MAX_NODES, f"{out.sh.m} + {bad.size} nodes for rms_residuals <= "
                           f"{settings.rms_tol:g}, max_nodes {settings.max_nodes}", out.z, out.ev, out.sh,
                           out.niter)
             break
-        record.log("info", f"rms residual above tol in {bad.size} intervals: {out.sh.m} -> "
-                   f"{out.sh.m + bad.size} nodes")
-        sh2, z2 = out.sh.split(out.z, bad)
+        else:
+            record.log("info", f"rms residual above tol in {bad.size} intervals: {out.sh.m} -> "
+                       f"{out.sh.m + bad.size} nodes")
+            sh2, z2 = out.sh.split(out.z, bad)
         niter = out.niter
         out, info2 = _solve_once(sh2, z2, settings, record)
         out.niter += niter
@@ -310,20 +339,37 @@ def _solve(sh, z0, settings, record):
     return out, info
 
 
-#: rounds of node insertion for ``rms_residuals <= tol``
+#: rounds of tightening or node insertion for ``rms_residuals <= tol``
 MAX_RMS_ROUNDS = 10
 
 
-def _rms_violations(out, rms_tol):
-    """Intervals of the converged ``out`` whose ``rms_residuals`` exceed ``rms_tol`` (int array), or None."""
+def _tightened(settings, worst):
+    """Settings with ``rtol`` (``atol``, a derived Newton tolerance) reduced by the excess
+    ``worst / rms_tol`` of the rms residual (by 2 to 100), or None at the floor ``RTOL_MIN``."""
+    from dataclasses import replace
+
+    from ._validation import RTOL_MIN
+    if settings.rtol <= RTOL_MIN:
+        return None
+    factor = float(np.clip(0.3 * settings.rms_tol / worst, 1e-2, 0.5)) if np.isfinite(worst) else 1e-2
+    rtol = max(RTOL_MIN, settings.rtol * factor)
+    scale = rtol / settings.rtol
+    kw = dict(rtol=rtol, atol=settings.atol * scale)
+    if settings.derived_newton_tol:
+        kw.update(tol=settings.tol * scale, bc_tol=settings.bc_tol * scale if settings.derived_bc_tol
+                  else settings.bc_tol)
+    return replace(settings, **kw)
+
+
+def _rms_of_outcome(out):
+    """``rms_residuals`` of the dense output of a converged ``out`` (m - 1,), or None."""
     sh, ev = out.sh, out.ev
     Y, p = sh.unpack(out.z)
     x = sh.geom.x(p)
     sol = _dense_output(sh, ev, x, None)
     if sol is None:
         return None
-    rms = _rms_of(sol, sh.model, x, p, sh.geom.seg_arc)
-    return np.flatnonzero(~(rms <= rms_tol))
+    return _rms_of(sol, sh.model, x, p, sh.geom.seg_arc)
 
 
 def _solve_once(sh, z0, settings, record):
@@ -387,6 +433,9 @@ def _node_interpolant(x, Y, yp):
 def _result_of(out, record, model):
     """The :class:`BVPResult` of an Outcome: dense output, ``fun`` at the nodes, final norms."""
     sh, z, ev = out.sh, out.z, out.ev
+    if ev is not None and ev.z is not None and ev.z.shape == z.shape and \
+            np.all(np.abs(ev.z - z) <= 1e-12 * (1.0 + np.abs(z))):
+        z = ev.z  # the evaluated iterate (boundary values pinned, see Shooting.pinned)
     Y, p = sh.unpack(z)
     x = sh.geom.x(p)
     try:

@@ -1,11 +1,201 @@
-"""The damped-cruise pipelines: the energy-drawdown family and multi-period K.E./P.E.-matched chains."""
+"""The damped-cruise pipelines: the energy-drawdown family and multi-period K.E./P.E.-matched chains.
+
+``shooting solve --case damped-P5 --drawdown PHI [--periods K] [--range-km R] [--json]`` and the
+``damped`` stage of ``shooting reproduce``.  One period with ``--drawdown`` only; with
+``--periods K`` the chain, whose total drawdown is ``PHI`` times the one-period glide loss, or by
+default the energy of steady cruise at the chain's range-mean Mach number (a fixed point: the
+target is updated from the solution's mean Mach and re-solved, at most three times).  phi = 1
+(or a drawdown a glide meets) is answered by the engine-off glide of :mod:`~shooting.problems.
+cruise.glide` (J = 0, the global minimum).  Every result carries the steady cruise at its
+range-mean Mach (:func:`~shooting.problems.cruise.assess.steady_reference`) and the savings.
+"""
 from __future__ import annotations
 
-from ..errors import InputError
+import time
 
-__all__ = ["solve_damped_from_args"]
+from ..errors import InputError, check_range
+from ..models.config import ModelConfig
+from ..models.steady import optimal_altitude
+from ..models.energy import specific_energy_J_kg
+from ..problems.cruise.assess import steady_reference
+from ..problems.cruise.cases import CASES
+from ..problems.cruise.damped import (chain_problem, damped_setup, end_state, new_result, result_fields,
+                                      solve_chain_problem)
+from ..problems.cruise.damped_result import DAMPED_MESSAGES, DampedStatus
+from ..problems.cruise.glide import solve_glide
+
+__all__ = ["solve_damped_from_args", "solve_drawdown", "solve_chain", "steady_energy_J_kg"]
+
+
+def _savings(out: dict, s, prob_ocp) -> None:
+    """Steady cruise at the solution's range-mean Mach over its range, and the savings against it."""
+    if "mean_mach" not in out:
+        return
+    st = steady_reference(prob_ocp, CASES["damped-P5"], out["mean_mach"], out["range_m"])
+    Jss = st.get("J_ss_kg_m")
+    pct = lambda J: None if Jss is None else 100.0 * (1.0 - J / Jss)  # noqa: E731
+    out.update(steady=st, J_ss_kg_m=Jss, energy_corrected_savings_pct=pct(out["energy_corrected_J_kg_m"]))
+    out["savings_pct"] = dict(steady=pct(out["J_kg_m"]), **out.get("savings_pct", {}))
+
+
+def _glide(s, e_final_J_kg, sinks=None) -> dict | None:
+    """The engine-off glide to the end state of energy ``e_final_J_kg`` (gamma of the profile), or None."""
+    h_f, _ = end_state(s, e_final_J_kg)
+    g = solve_glide(s.cfg, s.x0, h_f, s.gamma_f_profile_rad, s.ratio0, s.r_f_m, seed=s.seed, sinks=sinks)
+    return g if g["success"] else None
+
+
+def solve_drawdown(phi: float, cfg: ModelConfig | None = None, gamma: str = "free", setup=None, sinks=None,
+                   log=None, guess=None, per_period=(0.0, 1.0, 0.0)):
+    """One damped period with e(0) - e(r_f) = ``phi`` times the glide's loss (:class:`DampedResult`)."""
+    check_range("drawdown", phi, 0.0, 1.0)
+    t0 = time.perf_counter()
+    s = setup or damped_setup(cfg)
+    e_f = s.e0_J_kg - phi * s.delta_e_glide_J_kg
+    base = dict(drawdown=float(phi), periods=1, range_m=s.r_f_m, gamma_end=gamma, period_lengths="fixed",
+                model=s.cfg.as_dict())
+    if phi >= 1.0:
+        g = _glide(s, e_f, sinks)
+        if g is not None:
+            out = new_result(**base, status=DampedStatus.GLIDE, success=True, message=DAMPED_MESSAGES[DampedStatus.GLIDE],
+                             J_kg_m=0.0, fuel_kg=0.0, energy_corrected_J_kg_m=g["energy_corrected_J_kg_m"],
+                             energy=g["energy"], mean_mach=float(_mean(g["histories"], "mach")),
+                             cycles=[_glide_cycle(s, g)], iterations=g["iterations"], route=["glide"],
+                             histories=g["histories"], solve_time_s=time.perf_counter() - t0,
+                             baselines=_baselines_not_computed())
+            _savings(out, s, chain_problem(s, 1, e_f).ocp)
+            return out
+    prob = chain_problem(s, 1, e_f, per_period=per_period, gamma=gamma)
+    prob, res, rep, steps = solve_chain_problem(s, prob, guess=guess, sinks=sinks, name=f"damped-P5 phi={phi:g}",
+                                                log=log)
+    out = new_result(**base, **{k: v for k, v in result_fields(s, prob, res, rep, steps).items() if k not in base})
+    out["solve_time_s"] = time.perf_counter() - t0
+    out["baselines"] = _baselines_not_computed()
+    _savings(out, s, prob.ocp)
+    return out
+
+
+def _baselines_not_computed() -> dict:
+    """The baselines' place in a result while they are not computed in this build (status says so)."""
+    msg = "not computed in this build (docs/damped.md, \"Not done\")"
+    return {k: dict(fuel_kg=None, status="not_computed", message=msg) for k in ("glide_then_steady", "unconstrained")}
+
+
+def _mean(hist, key):
+    from ..problems.averages import range_mean
+
+    return range_mean(hist["r_m"], hist[key])
+
+
+def _glide_cycle(s, g) -> dict:
+    h = g["histories"]
+    from ..models.energy import ke_pe_ratio
+
+    return dict(r_start_m=0.0, r_end_m=s.r_f_m, fuel_kg=0.0, specific_energy_start_J_kg=g["energy"]["e0_J_kg"],
+                specific_energy_end_J_kg=g["energy"]["ef_J_kg"],
+                ke_pe_start=float(ke_pe_ratio(h["h_m"][0], h["V_m_s"][0], s.cfg)),
+                ke_pe_end=float(ke_pe_ratio(h["h_m"][-1], h["V_m_s"][-1], s.cfg)), burn_m=0.0)
+
+
+def steady_energy_J_kg(mach: float, cfg: ModelConfig, mass_kg: float) -> float:
+    """Specific energy of steady cruise at Mach ``mach`` at its optimal altitude."""
+    from ..models.dynamics import air
+
+    opt = optimal_altitude(mach, cfg, mass_kg)
+    return float(specific_energy_J_kg(opt.h_m, mach * float(air(opt.h_m, cfg)[1]), cfg))
+
+
+def solve_chain(periods: int, phi: float | None = None, range_m: float | None = None, cfg: ModelConfig | None = None,
+                setup=None, sinks=None, log=None, fixed_point: int = 3):
+    """K damped periods, the ratio matched at every cycle boundary (:class:`DampedResult`).
+
+    Total drawdown ``phi`` times the one-period glide loss, or (None) down to the energy of steady
+    cruise at the chain's range-mean Mach number (fixed point, ``fixed_point`` solves at most).
+    """
+    check_range("periods", periods, 1, None)
+    t0 = time.perf_counter()
+    s = setup or damped_setup(cfg)
+    if phi is not None:
+        check_range("drawdown", phi, 0.0, 1.0)
+        targets = [s.e0_J_kg - phi * s.delta_e_glide_J_kg]
+    else:
+        targets = [steady_energy_J_kg(14.8, s.cfg, s.x0[3])]
+    guess, out = None, None
+    for it in range(1 if phi is not None else fixed_point):
+        prob = chain_problem(s, periods, targets[-1], range_m=range_m)
+        prob, res, rep, steps = solve_chain_problem(s, prob, guess=guess, sinks=sinks,
+                                                    name=f"damped-P5 chain K={periods}", log=log)
+        out = new_result(drawdown=None if phi is None else float(phi),
+                         **result_fields(s, prob, res, rep, steps))
+        if not out["success"] or phi is not None:
+            break
+        target = steady_energy_J_kg(out["mean_mach"], s.cfg, s.x0[3])
+        out["family"] = dict(steady_energy_targets_J_kg=targets + [target])
+        if abs(target - targets[-1]) <= 1e-6 * target:
+            break
+        targets.append(target)
+    out["solve_time_s"] = time.perf_counter() - t0
+    out["baselines"] = _baselines_not_computed()
+    _savings(out, s, chain_problem(s, periods, targets[-1], range_m=range_m).ocp)
+    return out
 
 
 def solve_damped_from_args(args, cfg, sinks=None, log=None):
     """``shooting solve --case damped-P5 --drawdown PHI --periods K [--range-km R]``."""
-    raise InputError("--drawdown/--periods", "the damped family is not available in this build", "omit the flags")
+    if args.periods is None:
+        if args.range_km is not None:
+            raise InputError("--range-km", "applies to damped-P5 with --periods only", "add --periods K")
+        return solve_drawdown(args.drawdown, cfg, sinks=sinks, log=log)
+    if args.periods > 6:
+        raise InputError("--periods", f"{args.periods} periods", "1 .. 6")
+    return solve_chain(args.periods, args.drawdown, None if args.range_km is None else 1e3 * args.range_km, cfg,
+                       sinks=sinks, log=log)
+
+
+def guess_from(res):
+    """(per-period throttles, (x, y, p)) of a converged :class:`DampedResult` (its ``restart``)."""
+    rs = res["restart"]
+    thr, per = [float(v) for v in rs["throttles"]], [int(v) for v in rs["period_of_arc"]]
+    per_period = [tuple(t for t, k in zip(thr, per) if k == kk) for kk in range(max(per) + 1)]
+    import numpy as np
+
+    return per_period, (np.asarray(rs["x"], float), np.asarray(rs["y"], float), np.asarray(rs["p"], float))
+
+
+def solve_family(phis, cfg: ModelConfig | None = None, gamma: str = "free", log=None, setup=None, start=None,
+                 sinks=None):
+    """The drawdown family by continuation in phi: each value solved from the previous converged one
+    (the first from ``start``, a converged result, or from the seed).  Returns a list of results."""
+    s = setup or damped_setup(cfg)
+    out, prev = [], start
+    for phi in phis:
+        if prev is not None and prev.get("restart") is not None:
+            per_period, guess = guess_from(prev)
+            r = solve_drawdown(phi, gamma=gamma, setup=s, log=log, guess=guess, per_period=per_period[0], sinks=sinks)
+        else:
+            r = solve_drawdown(phi, gamma=gamma, setup=s, log=log, sinks=sinks)
+        out.append(r)
+        if r["success"] and r.get("restart") is not None:
+            prev = r
+    return out
+
+
+def format_damped(res) -> str:
+    """Text of a damped result (``shooting solve --case damped-P5 --drawdown/--periods``)."""
+    f = lambda v, fmt: "—" if v is None else format(v, fmt)  # noqa: E731
+    lines = [f"damped-P5: drawdown {f(res.get('drawdown'), '.3g')}, {res.get('periods')} period(s), "
+             f"status {int(res['status'])} ({DampedStatus(int(res['status'])).name})", res["message"]]
+    if "J_kg_m" in res:
+        sv = res.get("savings_pct") or {}
+        lines += [f"J {res['J_kg_m']:.7f} kg/m (fuel {res['fuel_kg']:.1f} kg), energy-corrected "
+                  f"{res['energy_corrected_J_kg_m']:.7f} kg/m; steady at mean Mach {res['mean_mach']:.3f}: "
+                  f"{f(res.get('J_ss_kg_m'), '.7f')} kg/m (saving {f(sv.get('steady'), '.2f')} %, energy-corrected "
+                  f"{f(res.get('energy_corrected_savings_pct'), '.2f')} %)"]
+        for i, c in enumerate(res.get("cycles", [])):
+            lines.append(f"  cycle {i + 1}: {c['r_start_m'] / 1e3:8.1f}-{c['r_end_m'] / 1e3:8.1f} km  fuel "
+                         f"{c['fuel_kg']:8.1f} kg  e {c['specific_energy_start_J_kg'] / 1e6:.4f} -> "
+                         f"{c['specific_energy_end_J_kg'] / 1e6:.4f} MJ/kg  K.E./P.E. {c['ke_pe_start']:.6f} -> "
+                         f"{c['ke_pe_end']:.6f}")
+    for k, b in (res.get("baselines") or {}).items():
+        lines.append(f"  baseline {k}: {b['status']}")
+    return "\n".join(lines)

@@ -1,22 +1,29 @@
 """The exact stage: every cruise case solved, the extras (relaxed routes, free r_f), the report.
 
-:func:`solve_all` solves each exact case (sharing seeds and continuation solutions) and writes its
-JSON summary and figure; :func:`solve_extras` adds, for the periodic cases, the arc structure
-discovered from each seed and the free-r_f variants; :func:`format_report` and
-:func:`format_extras` are the Markdown of the ``exact`` stage of ``shooting reproduce``;
-:func:`format_result` is the table ``shooting solve`` prints for one case.
+:func:`run_exact` solves each exact case and the extras as one graph of tasks on a Dask cluster
+(:mod:`.cluster`; one process per core by default): the chain of default routes P1 -> P2 -> P3 ->
+P4 is sequential, everything else depends only on the solution it starts from and runs beside
+it: the damped glide, the arc structure discovered from each seed, and per converged case its
+finish (the re-solve under the 1976 standard, the comparison with the parameterized optimum) and
+its free-r_f variant.  :func:`solve_all` and :func:`solve_extras` are its two halves;
+:func:`format_report` and :func:`format_extras` are the Markdown of the ``exact`` stage of
+``shooting reproduce``; :func:`format_result` is the table ``shooting solve`` prints for one case.
 """
 from __future__ import annotations
 
 import os
+import sys
 from contextlib import nullcontext
 
 from ..models.config import DEFAULT
-from ..problems.cruise import ARC_NAMES, CASES, CruiseStatus, solve_case, solve_free_range
+from ..problems.cruise import ARC_NAMES, CASES, ROUTES, CruiseStatus, SolveOptions, solve_case, solve_free_range
+from ..problems.cruise.solve import finish_case
 from ..problems.paper import CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT
+from .cluster import open_client
 from .output import dumps, format_table
 
-__all__ = ["solve_all", "solve_extras", "format_report", "format_extras", "format_result", "write_outputs"]
+__all__ = ["run_exact", "solve_all", "solve_extras", "format_report", "format_extras", "format_result",
+           "write_outputs"]
 
 
 def _fmt(v, f="{:.7f}"):
@@ -130,27 +137,122 @@ def write_outputs(res, out_dir):
         _plot(res, os.path.join(out_dir, f"{res['case']}.png"))
 
 
+# ---- the tasks (module functions: they are shipped to the workers) --------------------------
+def _logger(progress: bool):
+    return (lambda s: print(s, file=sys.stderr, flush=True)) if progress else None
+
+
+def _sink_of(log_context, name):
+    return log_context(name) if log_context else nullcontext(None)
+
+
+def task_case(name, cfg, prev, log_context, progress, method="newton"):
+    """One case along its default route (from ``prev``, the solution of the case it continues
+    from, None: solved on the way), logged as ``solve-<name>``; Floquet multipliers, no re-solve,
+    no comparison (those are :func:`task_finish`)."""
+    log = _logger(progress)
+    if log:
+        log(f"[exact] {name} ...")
+    sols = {} if prev is None or not prev.get("success") else {prev["case"]: prev}
+    with _sink_of(log_context, f"solve-{name}") as sink:
+        return solve_case(name, cfg, sinks=sink, solution_cache=sols, both_atmospheres=False, log=log,
+                          method=method)
+
+
+def task_finish(res, cfg, log_context, progress, method="newton"):
+    """A converged case finished: the re-solve under the 1976 standard (logged as
+    ``solve-<name>-us1976``) and the comparison with the parameterized optimum."""
+    if not res.get("success") or "ocp" not in res:
+        return res
+    log = _logger(progress)
+    if log:
+        log(f"[exact] {res['case']} (US 1976 re-solve, comparison) ...")
+    with _sink_of(log_context, f"solve-{res['case']}-us1976") as sink:
+        return finish_case(res, cfg, SolveOptions(method=method), sinks=sink, both_atmospheres=True, compare=True,
+                           floquet=False, log=log)
+
+
+def task_relaxed(name, cfg, log_context, progress, method="newton"):
+    """The arc structure discovered from the case's own seed, polished (``solve-<name>-relaxed``)."""
+    log = _logger(progress)
+    if log:
+        log(f"[exact] {name} (relaxed) ...")
+    with _sink_of(log_context, f"solve-{name}-relaxed") as sink:
+        return solve_case(name, cfg, route="relaxed", both_atmospheres=False, sinks=sink, log=log, method=method)
+
+
+def task_free_range(name, cfg, prev, log_context, progress, method="newton"):
+    """The free-r_f variant continued from the fixed-r_f solution ``prev`` (``solve-<name>-free-range``)."""
+    if not prev.get("success"):
+        return prev
+    log = _logger(progress)
+    if log:
+        log(f"[exact] {name} (free-range) ...")
+    with _sink_of(log_context, f"solve-{name}-free-range") as sink:
+        return solve_free_range(name, cfg, prev=prev, sinks=sink, log=log, method=method)
+
+
+def _tagged(res, kind):
+    """``res`` written under ``<case>-<kind>`` (the case name restored)."""
+    return f"{res['case']}-{kind.replace('_', '-')}"
+
+
+def run_exact(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, progress=None, cases=None,
+              extras=True, jobs=None, scheduler=None) -> tuple:
+    """Every exact case of ``cases`` (default all), finished, and (``extras``) for every periodic
+    case the relaxed discovery from its seed and the free-r_f variant, as one task graph
+    (:func:`~.cluster.open_client`: ``jobs`` worker processes, default one per core, 1 in this
+    process; or the Dask ``scheduler`` at that address).  JSON and figures under ``out_dir/exact``.
+
+    Returns ``(results, extras)``: ``{case: CruiseResult}`` and ``{"relaxed": {...},
+    "free_range": {...}}`` (empty without ``extras``).
+    """
+    cfg = DEFAULT if cfg is None else cfg
+    cases = list(cases or CASES)
+    prog = progress is not None
+    futs, fin, more = {}, {}, {"relaxed": {}, "free_range": {}}
+    n_periodic = sum(CASES[c].kind == "periodic" for c in cases)
+    if jobs is None and scheduler is None and len(cases) + (2 if extras else 1) * n_periodic < 2:
+        jobs = 1  # nothing to run beside the one solve: no cluster
+    with open_client(scheduler, jobs) as client:
+        if progress:
+            print(f"[exact] tasks on {client.scheduler}", file=progress, flush=True)
+        for name in cases:  # the chain first: it is the critical path
+            futs[name] = client.submit(task_case, name, cfg, futs.get(ROUTES[name]), log_context, prog,
+                                       key=f"case-{name}")
+        for name in cases:
+            if extras and CASES[name].kind == "periodic":
+                more["relaxed"][name] = client.submit(task_relaxed, name, cfg, log_context, prog,
+                                                      key=f"relaxed-{name}")
+        for name in cases:
+            fin[name] = client.submit(task_finish, futs[name], cfg, log_context, prog, key=f"finish-{name}")
+            if extras and CASES[name].kind == "periodic" and not CASES[name].free_range:
+                more["free_range"][name] = client.submit(task_free_range, name, cfg, futs[name], log_context, prog,
+                                                         key=f"free-range-{name}")
+        results = {name: fin[name].result() for name in cases}
+        found = {kind: {name: f.result() for name, f in d.items()} for kind, d in more.items()}
+    found["free_range"] = {k: v for k, v in found["free_range"].items() if results[k].get("success")}
+    exact_dir = os.path.join(out_dir, "exact")
+    for res in results.values():
+        write_outputs(res, exact_dir)
+    for kind, d in found.items():
+        for name, res in d.items():
+            res["case"] = _tagged(res, kind)
+            write_outputs(res, exact_dir)
+            res["case"] = name
+    return results, found
+
+
 def solve_all(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, progress=None,
-              cases=None) -> dict:
-    """Solve every exact case (sharing seeds and continuation solutions); write JSON and figures
+              cases=None, jobs=None) -> dict:
+    """Solve every exact case (:func:`run_exact` without the extras); write JSON and figures
     under ``out_dir/exact``.  ``log_context(name)`` gives a context manager yielding the sink of
     each case.  Returns ``{case: CruiseResult}``."""
-    cfg = DEFAULT if cfg is None else cfg
-    seeds, sols, out = {}, {}, {}
-    log = (lambda s: print(s, file=progress, flush=True)) if progress else None
-    for name in cases or CASES:
-        ctx = log_context(f"solve-{name}") if log_context else nullcontext(None)
-        if log:
-            log(f"[exact] {name} ...")
-        with ctx as sink:
-            res = solve_case(name, cfg, sinks=sink, seed_cache=seeds, solution_cache=sols, log=log, compare=True)
-        write_outputs(res, os.path.join(out_dir, "exact"))
-        out[name] = res
-    return out
+    return run_exact(cfg, out_dir, log_context, progress, cases, extras=False, jobs=jobs)[0]
 
 
 def solve_extras(results: dict, cfg=None, out_dir=os.path.join("runs", "out"), log_context=None,
-                 progress=None) -> dict:
+                 progress=None, jobs=None) -> dict:
     """Beyond the default routes, for every periodic case of ``results`` (from :func:`solve_all`):
     the arc structure discovered from the case's own seed (``route="relaxed"``) and the free-r_f
     variant of the fixed-r_f cases (continuation in r_f from the converged solution).
@@ -159,26 +261,21 @@ def solve_extras(results: dict, cfg=None, out_dir=os.path.join("runs", "out"), l
     figures under ``out_dir/exact`` as ``<case>-relaxed`` and ``<case>-free-range``.
     """
     cfg = DEFAULT if cfg is None else cfg
-    log = (lambda s: print(s, file=progress, flush=True)) if progress else None
-    extras, seeds = {"relaxed": {}, "free_range": {}}, {}
-    for name, r in results.items():
-        if CASES[name].kind != "periodic":
-            continue
-        variants = [("relaxed", lambda sink: solve_case(name, cfg, route="relaxed", both_atmospheres=False,
-                                                          seed_cache=seeds, sinks=sink, log=log))]
-        if not CASES[name].free_range and r.get("success"):
-            variants.append(("free_range", lambda sink: solve_free_range(name, cfg, prev=r, sinks=sink, log=log)))
-        for kind, run_it in variants:
-            tag = kind.replace("_", "-")
-            ctx = log_context(f"solve-{name}-{tag}") if log_context else nullcontext(None)
-            if log:
-                log(f"[exact] {name} ({tag}) ...")
-            with ctx as sink:
-                res = run_it(sink)
-            res["case"] = f"{name}-{tag}"
+    prog = progress is not None
+    extras = {"relaxed": {}, "free_range": {}}
+    with open_client(None, jobs) as client:
+        for name, r in results.items():
+            if CASES[name].kind != "periodic":
+                continue
+            extras["relaxed"][name] = client.submit(task_relaxed, name, cfg, log_context, prog)
+            if not CASES[name].free_range and r.get("success"):
+                extras["free_range"][name] = client.submit(task_free_range, name, cfg, r, log_context, prog)
+        extras = {kind: {name: f.result() for name, f in d.items()} for kind, d in extras.items()}
+    for kind, d in extras.items():
+        for name, res in d.items():
+            res["case"] = _tagged(res, kind)
             write_outputs(res, os.path.join(out_dir, "exact"))
             res["case"] = name
-            extras[kind][name] = res
     return extras
 
 

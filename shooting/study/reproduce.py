@@ -69,6 +69,8 @@ def stage_table5(out_dir, cfg, progress):
 
 #: the exact cases of the ``exact`` stage (None: all of them)
 EXACT_CASES = None
+#: worker processes of the ``exact`` stage (None: one per core; 1: serially in this process)
+EXACT_JOBS = None
 
 
 def stage_exact(out_dir, cfg, progress):
@@ -76,8 +78,9 @@ def stage_exact(out_dir, cfg, progress):
     from . import exact as sv  # the slowest stage: imported when it runs
 
     logs = lambda name: _log_context(out_dir, name)  # noqa: E731
-    res = sv.solve_all(cfg=cfg, out_dir=out_dir, log_context=logs, progress=progress, cases=EXACT_CASES)
-    extras = sv.solve_extras(res, cfg=cfg, out_dir=out_dir, log_context=logs, progress=progress)
+    # one task graph on one worker process per core (EXACT_JOBS): the independent solves in parallel
+    res, extras = sv.run_exact(cfg=cfg, out_dir=out_dir, log_context=logs, progress=progress, cases=EXACT_CASES,
+                               jobs=EXACT_JOBS)
     md = sv.format_report(res) + "\n\n" + sv.format_extras(extras, res)
     summary = {name: r.summary() for name, r in res.items()}
     for kind, d in extras.items():
@@ -86,7 +89,59 @@ def stage_exact(out_dir, cfg, progress):
     return md, summary
 
 
-STAGES = {"steady": stage_steady, "table2": stage_table2, "table5": stage_table5, "exact": stage_exact}
+#: drawdowns of the ``damped`` stage (phi: e(0) - e(r_f) as a fraction of the glide's loss)
+DAMPED_PHIS = (0.0, 0.5, 1.0)
+
+
+def stage_damped(out_dir, cfg, progress):
+    """The damped energy-drawdown family by continuation in phi (:mod:`shooting.study.damped`), logged."""
+    from . import damped as dm
+
+    log = (lambda s: print(s, file=progress, flush=True)) if progress else None
+    with _log_context(out_dir, "damped") as sink:
+        fam = dm.solve_family(DAMPED_PHIS, cfg=cfg, log=log, sinks=sink)
+    rows = ["| phi | status | arcs | J kg/m | energy-corrected J kg/m | mean M | steady J kg/m | saving % | "
+            "energy-corrected saving % |", "|---|---|---|---|---|---|---|---|---|"]
+    f = lambda v, fmt: "—" if v is None else format(v, fmt)  # noqa: E731
+    for r in fam:
+        sv = (r.get("savings_pct") or {}).get("steady")
+        rows.append(f"| {r['drawdown']:.2f} | {int(r['status'])} | {r.get('throttle_arcs', 'glide')} | "
+                    f"{f(r.get('J_kg_m'), '.7f')} | {f(r.get('energy_corrected_J_kg_m'), '.7f')} | "
+                    f"{f(r.get('mean_mach'), '.3f')} | {f(r.get('J_ss_kg_m'), '.7f')} | {f(sv, '.2f')} | "
+                    f"{f(r.get('energy_corrected_savings_pct'), '.2f')} |")
+    md = "\n".join(rows) + "\n\nMethod and audit: `docs/damped.md`. Chains and baselines: not in this stage yet."
+    return md, [r.summary() for r in fam]
+
+
+#: the small sweep of the ``sweep`` stage: periodic-P1 around its own level (mean Mach +-0.1, r_f +-10 %)
+SWEEP_CASE, SWEEP_DELTAS = "periodic-P1", dict(mean_mach=(-0.1, 0.0, 0.1), range_factor=(0.9, 1.0, 1.1))
+
+
+def stage_sweep(out_dir, cfg, progress):
+    """A 3 x 3 sweep (:mod:`shooting.study.sweep`) on a LocalCluster, files under ``sweep/``."""
+    from ..problems.cruise import solve_case
+    from .sweep import run_sweep
+
+    own = solve_case(SWEEP_CASE, cfg, both_atmospheres=False)
+    axes = dict(mean_mach=[round(own.mean_mach + d, 4) for d in SWEEP_DELTAS["mean_mach"]],
+                range_km=[round(own.r_f_m * f / 1e3, 1) for f in SWEEP_DELTAS["range_factor"]])
+    res = run_sweep(SWEEP_CASE, axes, cfg, out_dir=os.path.join(out_dir, "sweep"), progress=progress, start=own)
+    rows = ["| mean Mach | r_f km | status | J kg/m | steady J kg/m | saving % | burn fraction |",
+            "|---|---|---|---|---|---|---|"]
+    f = lambda v, s: "-" if v is None else s.format(v)  # noqa: E731
+    for p in res["points"]:
+        rows.append(f"| {p['mean_mach']:.4f} | {p['range_km']:.1f} | {p['status']} | {f(p['J_kg_m'], '{:.7f}')} | "
+                    f"{f(p['steady_J_kg_m'], '{:.7f}')} | {f(p['savings_pct'], '{:.2f}')} | "
+                    f"{f(p['burn_fraction'], '{:.3f}')} |")
+    md = (f"{SWEEP_CASE} over mean Mach and r_f (`shooting sweep`), {len(res['points'])} exact solves on "
+          f"{res['scheduler']}, each continued from a converged neighbour.\n\n" + "\n".join(rows)
+          + "\n\n![saving against steady cruise](sweep/savings_heatmap.png)\n\nFiles: `sweep/` (CSV, JSON, "
+          "one MCAP and .rrd per point, figures).")
+    return md, res
+
+
+STAGES = {"steady": stage_steady, "table2": stage_table2, "table5": stage_table5, "exact": stage_exact,
+          "damped": stage_damped, "sweep": stage_sweep}
 
 AUDIT = """\
 ## Audit of the paper's claims

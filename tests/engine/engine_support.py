@@ -28,3 +28,15 @@ def max_error(res, problem, npts=201):
     """Max-norm error of the dense output against the exact solution."""
     xx = np.linspace(problem.x[0], problem.x[-1], npts)
     return float(np.abs(res.sol(xx) - problem.exact(xx)).max())
+
+
+#: The legacy meaning of ``tol`` (the Newton tolerance, tight integrator, one step per
+#: segment): the tests of the method at tight tolerances pass it explicitly, since
+#: ``solve_bvp``'s defaults are scipy's (``tol=1e-3`` on ``rms_residuals``).
+LEGACY = dict(tol=1e-10, rtol=1e-10, atol=1e-12, newton_tol="tol", steps_per_segment=1.0)
+
+
+def legacy(solver):
+    """``solver`` (``solve_bvp`` or ``solve_periodic``) with the :data:`LEGACY` options as defaults."""
+    import functools
+    return functools.partial(solver, **LEGACY)

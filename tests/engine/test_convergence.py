@@ -7,6 +7,9 @@ from shooting.engine import solve_bvp
 
 import engine_problems as ex
 from engine_support import max_error
+from engine_support import legacy  # noqa: E402
+
+solve_bvp = legacy(solve_bvp)  # these tests check the method at tight tolerances (LEGACY)
 
 EXACT = [ex.linear_sin, ex.sturm_liouville, lambda: ex.bratu(1.0), lambda: ex.bratu(3.0), ex.nonlinear_bc]
 

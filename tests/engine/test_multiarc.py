@@ -6,6 +6,9 @@ from shooting.engine import solve_bvp
 
 from engine_problems import Problem
 from test_jacobian import _system, fd_check
+from engine_support import legacy  # noqa: E402
+
+solve_bvp = legacy(solve_bvp)  # these tests check the method at tight tolerances (LEGACY)
 
 
 def min_time_double_integrator(m=6):

@@ -8,6 +8,10 @@ from shooting.engine.periodic import solve_periodic, time_scaled
 from shooting.errors import InputError
 
 import engine_problems as ex
+from engine_support import legacy  # noqa: E402
+
+solve_bvp = legacy(solve_bvp)  # these tests check the method at tight tolerances (LEGACY)
+solve_periodic = legacy(solve_periodic)  # these tests check the method at tight tolerances (LEGACY)
 
 
 def vdp(mu):

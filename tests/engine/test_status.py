@@ -10,6 +10,10 @@ from shooting.errors import InputError
 
 import engine_problems as ex
 from engine_support import RecordingSink
+from engine_support import legacy  # noqa: E402
+
+solve_bvp = legacy(solve_bvp)  # these tests check the method at tight tolerances (LEGACY)
+solve_periodic = legacy(solve_periodic)  # these tests check the method at tight tolerances (LEGACY)
 
 
 def test_status_values_are_those_of_the_results_and_sinks():

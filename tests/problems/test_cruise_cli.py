@@ -34,3 +34,11 @@ def test_solve_options_the_damped_case_rejects(capsys, argv, field):
     rc = main(["solve", "--case", "damped-P5"] + argv)
     err = capsys.readouterr().err.strip()
     assert rc == 2 and err.count("\n") == 0 and field in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv, field", [(["--mean-mach", "6.5"], "--mean-mach"), (["--mean-mach", "16.5"], "--mean-mach"),
+                                         (["--range-km", "0"], "--range-km"), (["--range-km", "-100"], "--range-km")])
+def test_solve_level_outside_the_envelope_is_a_one_line_error(capsys, argv, field):
+    rc = main(["solve", "--case", "periodic-P2"] + argv)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.count("\n") == 0 and field in err and "Traceback" not in err

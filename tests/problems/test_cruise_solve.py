@@ -104,3 +104,33 @@ def test_p1_resolved_under_the_tabulated_1976_standard(p1):
     assert r.J_us1976_kg_m != r.J_kg_m  # a different model ...
     assert abs(r.J_us1976_kg_m / r.J_kg_m - 1) < 1e-4  # ... within 0.4 % of the smooth fit: J nearly equal
     assert len(r.us1976["switches_m"]) == 2
+
+
+@pytest.mark.parametrize("method", ["hybr", "lm"])
+def test_p1_converges_with_scipy_root_methods_to_the_same_J(p1, method):
+    """scipy.optimize.root's hybr / lm (analytic shooting Jacobian) from the same cached seed."""
+    r = solve_case("periodic-P1", both_atmospheres=False, seed_cache=_CACHE, method=method)
+    assert r.success and r.optimal, r.message
+    assert r.J_kg_m == pytest.approx(p1.J_kg_m, rel=1e-9)
+
+
+def test_p1_floquet_multipliers(p1):
+    f = p1.floquet_multipliers
+    assert f["success"] and len(f["state"]["moduli"]) == 3 and len(f["canonical"]["moduli"]) == 6
+    mod = np.array(f["canonical"]["moduli"])
+    # the canonical system is Hamiltonian: its multipliers come in pairs mu, 1/mu
+    assert mod[0] * mod[-1] == pytest.approx(1.0, rel=1e-4)
+    assert f["open_loop_stable"] == (f["state"]["max_modulus"] < 1.0)
+    assert "floquet_multipliers" in p1.summary()
+
+
+def test_p1_at_another_level_and_range(p1):
+    from shooting.problems.cruise.solve import solve_at_level
+
+    r = solve_at_level(p1, mean_mach=p1.mean_mach + 0.1, range_m=1.05 * p1.r_f_m)
+    assert r.success and r.optimal, r.message
+    assert r.mean_mach == pytest.approx(p1.mean_mach + 0.1, abs=1e-12)
+    assert r.r_f_m == pytest.approx(1.05 * p1.r_f_m, rel=1e-12)
+    assert r.target["from_mean_mach"] == pytest.approx(p1.mean_mach)
+    with pytest.raises(InputError, match="mean-mach"):
+        solve_at_level(p1, mean_mach=30.0)

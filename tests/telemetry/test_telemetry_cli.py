@@ -65,7 +65,7 @@ def test_replay_text_json_and_plots(logged, tmp_path, capsys):
     assert obj["metadata"]["state_names"] == NAMES and obj["metadata"]["problem"]["name"] == "duffing_demo"
     assert obj["metadata"]["package"]["version"]
     pngs = sorted(Path(p).name for p in obj["plots"])
-    assert pngs == ["solve_convergence.png", "solve_trajectory.png"]
+    assert pngs == ["solve_controls.png", "solve_convergence.png", "solve_trajectory.png"]  # throttle: a control
     for p in obj["plots"]:
         assert Path(p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

@@ -9,7 +9,7 @@ from logging_tools import load, open_sinks
 
 engine = pytest.importorskip("shooting.engine")
 
-L = 20e3  # metres: the rerun range timeline is integer metres
+L = 20e3  # metres: the rerun range timeline is integer millimetres
 LAM = 2.0  # Bratu parameter (two solutions for LAM < 3.51; Newton from 0 finds the lower)
 
 

@@ -143,8 +143,8 @@ def test_corrupt_or_foreign_files_raise_log_file_error(tmp_path, logged):
     _, path, _ = logged
     with pytest.raises(LogFileError, match="bad magic"):
         load_mcap(_cut(path, tmp_path / "x.mcap", 0))
-    with pytest.raises(LogFileError, match="no telemetry channels"):
-        load_mcap(_cut(path, tmp_path / "y.mcap", 40))
+    early = load_mcap(_cut(path, tmp_path / "y.mcap", 40))  # cut before the first chunk: nothing, said so
+    assert early.runs == [] and not early.complete and "truncated" in early.warning
     data = bytearray(path.read_bytes())
     data[len(data) // 2] ^= 0xFF  # flip a byte inside a chunk: CRC mismatch
     bad = tmp_path / "z.mcap"

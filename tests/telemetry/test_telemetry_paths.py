@@ -145,5 +145,7 @@ def test_open_sinks_restores_handlers_and_raises_a_held_signal(tmp_path):
             os.kill(os.getpid(), signal.SIGTERM)
             sink.iterate({"iteration": 0, "residual_norm": 1.0})  # never reached
     assert signal.getsignal(signal.SIGTERM) is before
-    fin = load_mcap(tmp_path / "s.mcap").final
-    assert "SIGTERM" in fin["message"] and fin["status"] is None
+    rec = load_mcap(tmp_path / "s.mcap")
+    fin = rec.final
+    assert "SIGTERM" in fin["message"] and fin["status"] == -1  # one interrupted status, as the engine's
+    assert any(lv == "warning" and "interrupted" in t for lv, t in rec.runs[0].logs)

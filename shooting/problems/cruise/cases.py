@@ -11,9 +11,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ...errors import check_range
 from ..paper import TABLE5
 
-__all__ = ["CruiseCase", "CASES", "DEFAULT_PHASE", "SEED_KEYS", "paper_refs"]
+__all__ = ["CruiseCase", "CASES", "DEFAULT_PHASE", "SEED_KEYS", "MEAN_MACH_RANGE", "RANGE_M_RANGE", "paper_refs",
+           "check_level"]
+
+#: the energy levels (range-mean Mach numbers) a periodic case may be asked for: at least the
+#: vehicle's lowest Mach number (``ModelConfig.vehicle.mach_min``, 6: the aerodynamic and
+#: propulsion fits' validity, paper after Eq. 36) plus the 1.0 the Mach number swings below its
+#: mean over a cycle, and at most 16, the upper M0 bound of the flight envelope of the
+#: parameterized optimizations (where the energy-level runaway of the Table 5 sets stops,
+#: docs/model.md, "Table 5 sets are not optima"), beyond which no seed or steady reference exists
+MEAN_MACH_RANGE = (7.0, 16.0)
+#: the fixed ranges r_f (m) a periodic case may be asked for: positive, at most the 20,000 km of
+#: the parameterized envelope's limits (half the Earth's circumference)
+RANGE_M_RANGE = (0.0, 20_000_000.0)
 
 #: the profile keys of a Table 5 parameter set (Eqs. 41, 42 and the burn [r_u, r_d])
 SEED_KEYS = ("h_a_m", "h_b_m", "h_c_m", "r_f_m", "M0", "r_u_m", "r_d_m", "eta")
@@ -61,6 +74,19 @@ CASES = {
 
 #: default phase condition of each periodic case (see :data:`~.conditions.PHASES`)
 DEFAULT_PHASE = {"periodic-P1": "gamma0", "periodic-P2": "switch", "periodic-P3": "free", "periodic-P4": "free"}
+
+
+def check_level(mean_mach=None, range_m=None, cfg=None) -> None:
+    """Raise InputError (one line, field and range) for a mean Mach number outside
+    :data:`MEAN_MACH_RANGE` (its lower end raised with ``cfg.vehicle.mach_min``) or a range r_f
+    outside :data:`RANGE_M_RANGE` (open at 0)."""
+    lo, hi = MEAN_MACH_RANGE
+    if cfg is not None:
+        lo = max(lo, cfg.vehicle.mach_min + 1.0)
+    if mean_mach is not None:
+        check_range("--mean-mach", mean_mach, lo, hi)
+    if range_m is not None:
+        check_range("--range-km", range_m / 1e3, RANGE_M_RANGE[0] / 1e3, RANGE_M_RANGE[1] / 1e3, "km", lo_open=True)
 
 
 def paper_refs(case: CruiseCase) -> dict:

@@ -41,7 +41,7 @@ def range_mean_mach(tr) -> float:
 
 
 def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT, *, mode: str = "fixed_M0",
-                               tol: float = 1e-10, max_iter: int = 30, log=None) -> dict:
+                               tol: float = 1e-10, max_iter: int = 30, log=None, method: str = "newton") -> dict:
     """The exact optimum at the energy level of the parameterized optimum, side by side.
 
     The parameterized optimum (``shooting.problems.parameterized.parameterized_optimum``,
@@ -52,7 +52,7 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
     cannot lose to a suboptimal one: ``not_worse`` says whether that holds.  Key ``smooth``: the
     same comparison entirely in the smooth atmosphere (the parameterized optimum re-optimized
     there, the exact solution continued to its energy level), available where the re-solve under
-    the tabulated standard stalls on its kinks.
+    the tabulated standard stalls on its kinks.  ``method``: the engine's root solver of every solve.
     """
     from ..parameterized import parameterized_optimum
 
@@ -70,7 +70,8 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
     if ocp.free_range:  # compare at the parameterized optimum's r_f (held fixed), as well as its energy level
         if log:
             log(f"{res['case']}: r_f fixed and continued to the parameterized optimum's {out['r_f_m']:.0f} m")
-        ocp, rr, rsteps = continuation_to_range(ocp, res["phase"], res.engine, out["r_f_m"], tol, max_iter)
+        ocp, rr, rsteps = continuation_to_range(ocp, res["phase"], res.engine, out["r_f_m"], tol, max_iter,
+                                                    method=method)
         out["range_continuation"] = rsteps
         if rr is None or not rr.success:
             out.update(success=False, message="the continuation to the parameterized optimum's r_f failed")
@@ -79,7 +80,7 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
         x, y = resampled_guess(rr, ocp.n_switch)
     if log:
         log(f"{res['case']}: continuation to the parameterized optimum's mean Mach {M_p:.4f}")
-    o, r, steps = continuation_mean_mach(ocp, res["phase"], x, y, p, M_p, tol, max_iter, log=log)
+    o, r, steps = continuation_mean_mach(ocp, res["phase"], x, y, p, M_p, tol, max_iter, log=log, method=method)
     out["continuation"] = [dict(mean_mach=a, success=b, iterations=c) for a, b, c in steps]
     if not r.success:
         out.update(success=False, message=r.message)
@@ -91,11 +92,12 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
         chk["closure_defect"] = closure_defect(o, r.y[:, 0], traj["y_end"], "periodic")
         out["checks"] = chk
         out["optimal"] = bool(chk["passed"] and chk["closure_defect"] < 1e-9)
-    out["smooth"] = compare_in_smooth_model(case, base, mode, o, r, res["phase"], tol, max_iter, d["params"])
+    out["smooth"] = compare_in_smooth_model(case, base, mode, o, r, res["phase"], tol, max_iter, d["params"],
+                                            method=method)
     o76 = dataclasses.replace(o, cfg=o.cfg.replace(atmosphere="us1976"))
     xx, yy = resampled_guess(r, o.n_switch)
     r76 = engine_solve(o76, periodic_bc(o76, res["phase"]), xx, yy, r.p, max(tol, US1976_TOL), 10, None,
-                       res["case"] + " (us1976, parameterized level)", 0, **US1976_OPTIONS)
+                       res["case"] + " (us1976, parameterized level)", 0, method=method, **US1976_OPTIONS)
     out["success"] = bool(r76.success)
     if r76.success:
         J76 = J_of(o, r76)
@@ -106,7 +108,7 @@ def compare_with_parameterized(res: "CruiseResult", base: ModelConfig = DEFAULT,
     return out
 
 
-def compare_in_smooth_model(case, base, mode, o, r, phase, tol, max_iter, params76) -> dict:
+def compare_in_smooth_model(case, base, mode, o, r, phase, tol, max_iter, params76, method="newton") -> dict:
     """The parameterized optimum re-optimized in the smooth atmosphere (the TPBVP's model) and the
     exact solution continued to its energy level: both J in one model, at one energy level and r_f.
     ``params76``: the parameterized optimum under the 1976 standard (the retry's start)."""
@@ -126,7 +128,7 @@ def compare_in_smooth_model(case, base, mode, o, r, phase, tol, max_iter, params
     J_s = float(tr.summary["J_kg_m"])
     out = dict(J_parameterized_kg_m=J_s, mean_mach=M_s, params=params)
     x, y = resampled_guess(r, o.n_switch)
-    o2, r2, _ = continuation_mean_mach(o, phase, x, y, np.asarray(r.p, float), M_s, tol, max_iter)
+    o2, r2, _ = continuation_mean_mach(o, phase, x, y, np.asarray(r.p, float), M_s, tol, max_iter, method=method)
     out["success"] = bool(r2.success)
     if r2.success:
         J = J_of(o2, r2)
@@ -137,7 +139,8 @@ def compare_in_smooth_model(case, base, mode, o, r, phase, tol, max_iter, params
     return out
 
 
-def resolve_us1976(out: CruiseResult, ocp, res, p, case, tol, max_iter, sinks, name, verbose=0) -> None:
+def resolve_us1976(out: CruiseResult, ocp, res, p, case, tol, max_iter, sinks, name, verbose=0,
+                   method="newton") -> None:
     """Re-solve ``out``'s smooth-atmosphere solution (``ocp``, engine result ``res``, parameters
     ``p`` (k,)) under the tabulated 1976 standard, from the smooth solution resampled (at most 15
     iterations); adds ``us1976``, ``J_us1976_kg_m``, ``seed_J_us1976_kg_m`` and
@@ -151,7 +154,7 @@ def resolve_us1976(out: CruiseResult, ocp, res, p, case, tol, max_iter, sinks, n
     x, y = resampled_guess(res, ocp.n_switch)  # the smooth solve's refined mesh is not needed
     t0 = time.perf_counter()
     r76 = engine_solve(ocp76, bc, x, y, p, max(tol, US1976_TOL), min(max_iter, 15), sinks, name + " (us1976)",
-                       verbose, **US1976_OPTIONS)
+                       verbose, method=method, **US1976_OPTIONS)
     out["us1976_solve_time_s"] = time.perf_counter() - t0
     seed76 = fly_profile(out["seed_params"], ocp76.cfg, case.mass_varying, ocp.mass0_kg)
     out["seed_J_us1976_kg_m"] = seed76.J_kg_m

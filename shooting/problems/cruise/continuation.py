@@ -21,7 +21,7 @@ from .result import CruiseResult
 from .shoot import J_of, engine_solve, resampled_guess, strip_switch_nodes
 
 __all__ = ["continuation_mean_mach", "range_transversality", "continuation_free_range", "continuation_to_range",
-           "r_f_second_order", "ensure_minimum_in_range", "RANGE_BOUNDS", "STEP_MAX_ITER"]
+           "continuation_to_level", "r_f_second_order", "ensure_minimum_in_range", "RANGE_BOUNDS", "STEP_MAX_ITER"]
 
 #: iteration budget of a continuation step: a step converges in ~5 iterations or is too long
 STEP_MAX_ITER = 15
@@ -52,10 +52,11 @@ def _guess(seed, ns: int):
 
 
 def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, tol: float, max_iter: int,
-                           step: float = 0.2, min_step: float = 0.005, verbose: int = 0, log=None):
+                           step: float = 0.2, min_step: float = 0.005, verbose: int = 0, log=None,
+                           method: str = "newton"):
     """Solve at mean Mach ``ocp.mean_mach`` from nodes ``x`` (m,), states ``y`` (n, m) and
     parameters ``p`` (k,), then step it to ``target`` (steps x1.5 after a solve in <= 5
-    iterations, halved after a failure, down to ``min_step``).
+    iterations, halved after a failure, down to ``min_step``); ``method``: the engine's root solver.
 
     Returns ``(ocp, engine result, steps)``: the last problem solved (or attempted, on
     failure) and its result; ``steps`` lists (M_bar, success, iterations) of every attempt.
@@ -66,7 +67,8 @@ def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, t
         o = ocp if seed.first else dataclasses.replace(ocp, mean_mach=float(M))
         xx, yy, pp = _guess(seed, o.n_switch)
         r = engine_solve(o, periodic_bc(o, phase), xx, yy, pp, tol,
-                         max_iter if seed.first else min(max_iter, STEP_MAX_ITER), None, "continuation", verbose)
+                         max_iter if seed.first else min(max_iter, STEP_MAX_ITER), None, "continuation", verbose,
+                         method=method)
         steps.append((o.mean_mach if seed.first else float(M), bool(r.success), int(r.niter)))
         if log and not seed.first:
             log(f"continuation: mean Mach {M:.4f}: {'ok' if r.success else 'failed'} ({r.niter} iterations)")
@@ -104,7 +106,7 @@ def _r_f_rule(h, h_eff, r):
 
 
 def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: int = 30, factor: float = 1.1,
-                            bounds=RANGE_BOUNDS, verbose: int = 0, log=None, sinks=None):
+                            bounds=RANGE_BOUNDS, verbose: int = 0, log=None, sinks=None, method: str = "newton"):
     """From a converged fixed-r_f periodic solution to the free-r_f one.
 
     r_f is stepped (first by ``factor``, in ln r_f) in the direction that lowers J (the sign of
@@ -114,7 +116,8 @@ def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: in
     starting r_f), J has no interior minimum in r_f there and no free-r_f optimum is returned.
     A step that fails, or converges only by the engine's fallback (> 20 iterations), is halved;
     below 0.5 % the path has stalled and the relaxed throttle probes the arcs there.  Every
-    solve of the path (fixed-r_f steps, the free-r_f solve) is streamed to ``sinks``.
+    solve of the path (fixed-r_f steps, the free-r_f solve) is streamed to ``sinks``; ``method``
+    is the engine's root solver of every solve.
 
     Returns
     -------
@@ -141,7 +144,7 @@ def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: in
         on = dataclasses.replace(o0, r_f_m=float(r_f0 * np.exp(lam)))
         xx, yy, pp = _guess(seed, on.n_switch)
         r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), sinks,
-                         f"{prev['case']} (r_f continuation, {on.r_f_m:.0f} m)", verbose)
+                         f"{prev['case']} (r_f continuation, {on.r_f_m:.0f} m)", verbose, method=method)
         steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter)))
         return path.record(on, r)
 
@@ -167,7 +170,7 @@ def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: in
                                 f"(J {steps[0]['J_kg_m']:.7f} -> {steps[-1]['J_kg_m']:.7f} kg/m)")
     if c.status != 4:
         return o, None, steps, _stalled(o, c.last if c.last is not start else prev.engine, phase, steps,
-                                        direction, path.last_attempt[1])
+                                        direction, path.last_attempt[1], method)
     # secant estimate of the zero of R in ln r_f, then the free-r_f problem from the nearer solution
     (o1, x1, y1, p1, R1), (o2, x2, y2, p2, R2) = bracket[-2], bracket[-1]
     l1, l2 = np.log(o1.r_f_m), np.log(o2.r_f_m)
@@ -175,7 +178,8 @@ def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: in
     o, x, y, p = (o1, x1, y1, p1) if abs(R1) < abs(R2) else (o2, x2, y2, p2)
     of = dataclasses.replace(o, free_range=True, r_f_m=r_est)
     pf = np.concatenate([p, [r_est / R_REF_M]])
-    r = engine_solve(of, periodic_bc(of, phase), x, y, pf, tol, max_iter, sinks, f"{prev['case']} (free r_f)", verbose)
+    r = engine_solve(of, periodic_bc(of, phase), x, y, pf, tol, max_iter, sinks, f"{prev['case']} (free r_f)", verbose,
+                     method=method)
     steps.append(dict(r_f_m=float(of.r_f(r.p)) if r.success else r_est, success=bool(r.success),
                       iterations=int(r.niter), free=True))
     if not r.success:
@@ -183,12 +187,13 @@ def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: in
     return of, r, steps, f"free r_f reached by continuation in r_f ({len(steps) - 2} fixed-r_f steps)"
 
 
-def _stalled(o: CruiseOCP, last_res, phase: str, steps: list, direction: float, failed) -> str:
+def _stalled(o: CruiseOCP, last_res, phase: str, steps: list, direction: float, failed, method="newton") -> str:
     """The message of an r_f continuation whose steps no longer converge, with the relaxed-throttle
     probe of the arc structure at the last converged solution (appended to ``steps``)."""
     J_last = [st["J_kg_m"] for st in steps if "J_kg_m" in st][-1]
     # the relaxed problem has no switching point to pin the phase on
-    probe = probe_structure(o, last_res, lambda oo: periodic_bc(oo, "gamma0" if phase == "switch" else phase))
+    probe = probe_structure(o, last_res, lambda oo: periodic_bc(oo, "gamma0" if phase == "switch" else phase),
+                            method=method)
     steps.append(dict(r_f_m=o.r_f_m, probe=probe))
     return (f"the continuation in r_f stalled at r_f = {o.r_f_m:.0f} m (J {J_last:.7f} kg/m, still decreasing "
             f"toward {'longer' if direction > 0 else 'shorter'} periods): steps of 0.5 % in r_f no longer converge "
@@ -196,7 +201,8 @@ def _stalled(o: CruiseOCP, last_res, phase: str, steps: list, direction: float, 
 
 
 def continuation_to_range(ocp: CruiseOCP, phase: str, res, target_m: float, tol: float = 1e-10,
-                          max_iter: int = 30, max_step: float = 0.05, min_step: float = 0.002):
+                          max_iter: int = 30, max_step: float = 0.05, min_step: float = 0.002,
+                          method: str = "newton"):
     """A free-r_f solution ``res`` of ``ocp`` with r_f then held fixed and stepped to ``target_m``
     (steps in ln r_f of at most ``max_step``, halved on failure, down to ``min_step``).
 
@@ -216,7 +222,7 @@ def continuation_to_range(ocp: CruiseOCP, phase: str, res, target_m: float, tol:
         on = dataclasses.replace(o, r_f_m=float(rf * np.exp(lam)))
         xx, yy, pp = _guess(seed, on.n_switch)
         r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), None,
-                         f"r_f continuation to {target_m:.0f} m", 0)
+                         f"r_f continuation to {target_m:.0f} m", 0, method=method)
         steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter)))
         return path.record(on, r)
 
@@ -229,7 +235,62 @@ def continuation_to_range(ocp: CruiseOCP, phase: str, res, target_m: float, tol:
     return path.ocp_of[id(c.last)] if c.last is not None else o, c.last if ok else None, steps
 
 
-def r_f_second_order(ocp: CruiseOCP, res, phase: str, tol: float = 1e-10, rel: float = 0.03, name: str = "") -> dict:
+def continuation_to_level(ocp: CruiseOCP, phase: str, res, mean_mach: float | None = None,
+                          range_m: float | None = None, tol: float = 1e-10, max_iter: int = 30, log=None,
+                          method: str = "newton"):
+    """A converged periodic solution ``res`` of ``ocp`` continued to another energy level and period:
+    first the mean Mach number to ``mean_mach`` (r_f as it is, :func:`continuation_mean_mach`),
+    then r_f held fixed and stepped to ``range_m`` (m, :func:`continuation_to_range`).  None keeps
+    the solution's own value (a free r_f stays free).
+
+    Returns ``(ocp, engine result, steps, message)``: the last problem solved or attempted and its
+    result (``res.success`` False when a continuation stalled, the message says where); ``steps``
+    lists every attempt (``kind`` "mean_mach" or "r_f", the value, success, iterations).
+    """
+    steps, o, r = [], ocp, res
+    if mean_mach is not None and abs(mean_mach - o.mean_mach) > 1e-12:
+        x, y = resampled_guess(r, o.n_switch)
+        M0 = o.mean_mach
+        o, r, st = continuation_mean_mach(o, phase, x, y, np.asarray(r.p, float), float(mean_mach), tol, max_iter,
+                                          log=log, method=method)
+        steps += [dict(kind="mean_mach", mean_mach=a, success=b, iterations=c) for a, b, c in st]
+        if not r.success:
+            done = [st_["mean_mach"] for st_ in steps if st_["success"]]
+            return o, r, steps, (f"the continuation in mean Mach from {M0:.4f} to {mean_mach:.4f} stalled at "
+                                 f"{done[-1] if done else M0:.4f}: {r.message}")
+    if range_m is not None and (o.free_range or abs(np.log(range_m / o.r_f(np.asarray(r.p, float)))) > 1e-12):
+        rf0 = float(o.r_f(np.asarray(r.p, float)))
+        o2, r2, st = continuation_to_range(o, phase, r, float(range_m), tol, max_iter, method=method)
+        steps += [dict(kind="r_f", **d) for d in st]
+        if r2 is None:
+            done = [d["r_f_m"] for d in st if d["success"]]
+            last = path_last_failure(st)
+            return o2, _Failed(last), steps, (f"the continuation in r_f from {rf0:.0f} m to {range_m:.0f} m stalled "
+                                              f"at {done[-1] if done else rf0:.0f} m")
+        o, r = o2, r2
+    return o, r, steps, "reached by continuation"
+
+
+def path_last_failure(steps) -> str:
+    """The last failed step of an r_f path, as text."""
+    bad = [d for d in steps if not d["success"]]
+    return f"r_f {bad[-1]['r_f_m']:.0f} m failed ({bad[-1]['iterations']} iterations)" if bad else "no step converged"
+
+
+class _Failed:
+    """Stands in for the engine result of a continuation that stalled (``success`` False)."""
+
+    success = False
+    niter = 0
+    nfev = 0
+    residual_norm = float("nan")
+
+    def __init__(self, message: str):
+        self.message = message
+
+
+def r_f_second_order(ocp: CruiseOCP, res, phase: str, tol: float = 1e-10, rel: float = 0.03, name: str = "",
+                     method: str = "newton") -> dict:
     """Is a free-r_f extremal a minimum of J over r_f?  The slope R = dJ~/d ln r_f
     (:func:`range_transversality`) of the fixed-r_f extremals at r_f e^{-rel} and r_f e^{+rel}:
     R_minus < 0 < R_plus is a minimum, R_minus > 0 > R_plus a maximum.
@@ -245,7 +306,7 @@ def r_f_second_order(ocp: CruiseOCP, res, phase: str, tol: float = 1e-10, rel: f
     for sgn, key in ((-1, "minus"), (1, "plus")):
         on = dataclasses.replace(ocp, free_range=False, r_f_m=float(rf * np.exp(sgn * rel)))
         r = engine_solve(on, periodic_bc(on, phase), x, y, p[:-1], tol, STEP_MAX_ITER, None,
-                         f"{name} (fixed r_f {on.r_f_m:.0f} m, second-order check)", 0)
+                         f"{name} (fixed r_f {on.r_f_m:.0f} m, second-order check)", 0, method=method)
         if not r.success:
             out.update(kind="inconclusive", message=f"the fixed-r_f solve at {on.r_f_m:.0f} m failed: {r.message}")
             out["sides"] = sides
@@ -260,13 +321,13 @@ def r_f_second_order(ocp: CruiseOCP, res, phase: str, tol: float = 1e-10, rel: f
 
 
 def ensure_minimum_in_range(ocp: CruiseOCP, res, phase: str, name: str, tol: float, max_iter: int, sinks=None,
-                            log=None):
+                            log=None, method: str = "newton"):
     """A free-r_f extremal checked by :func:`r_f_second_order`; at a maximum of J, the continuation
     in r_f (:func:`continuation_free_range`) is run from both sides and the lower minimum taken.
 
     Returns ``(ocp, res, check)``; ``check`` is JSON-able, with ``kind`` of the returned extremal.
     """
-    chk = r_f_second_order(ocp, res, phase, tol, name=name)
+    chk = r_f_second_order(ocp, res, phase, tol, name=name, method=method)
     sides = chk.pop("sides")
     if chk["kind"] != "maximum":
         return ocp, res, chk
@@ -276,7 +337,7 @@ def ensure_minimum_in_range(ocp: CruiseOCP, res, phase: str, name: str, tol: flo
     best, tried = None, []
     for on, r in sides:
         prev = CruiseResult(ocp=on, phase=phase, engine=r, p=np.asarray(r.p, float), case=name, J_kg_m=J_of(on, r))
-        o2, r2, steps, msg = continuation_free_range(prev, tol, max_iter, log=log, sinks=sinks)
+        o2, r2, steps, msg = continuation_free_range(prev, tol, max_iter, log=log, sinks=sinks, method=method)
         tried.append(dict(start_r_f_m=on.r_f_m, message=msg, steps=steps))
         if r2 is not None:
             J2 = J_of(o2, r2)
@@ -288,7 +349,7 @@ def ensure_minimum_in_range(ocp: CruiseOCP, res, phase: str, name: str, tol: flo
         chk["message"] = "; ".join(t["message"] for t in tried)
         return ocp, res, chk
     o2, r2, _ = best
-    chk2 = r_f_second_order(o2, r2, phase, tol, name=name)
+    chk2 = r_f_second_order(o2, r2, phase, tol, name=name, method=method)
     chk2.pop("sides")
     chk.update({k: chk2[k] for k in ("kind", "r_f_m", "R_minus", "R_plus", "J_minus_kg_m", "J_plus_kg_m")
                 if k in chk2})

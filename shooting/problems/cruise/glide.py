@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...engine import Telemetry, solve_bvp
+from ...engine import solve_bvp
 from ...models.config import ModelConfig
 from ...models.dynamics import eom_range_V, flight_point
 from ...models.energy import ke_pe_ratio, specific_energy_J_kg
@@ -22,6 +22,7 @@ from ...models.vehicle import heating_rate_W_cm2, load_factor
 from ..averages import range_mean
 from .seed import SeedTrajectory
 from .shoot import ENGINE_OPTIONS, X_NAME
+from .telemetry import glide_telemetry
 
 __all__ = ["solve_glide"]
 
@@ -32,7 +33,7 @@ def _alpha(tau, q):
 
 
 def solve_glide(cfg: ModelConfig, x0, h_f: float, gamma_f: float, ratio0: float, r_f: float,
-                seed: SeedTrajectory | None = None, sinks=None, tol: float = 1e-10) -> dict:
+                seed: SeedTrajectory | None = None, sinks=None, tol: float = 1e-10, method: str = "newton") -> dict:
     """Engine-off trajectory from ``x0`` = (h, V, gamma, m) meeting h(r_f) = h_f,
     gamma(r_f) = gamma_f and K.E./P.E.(r_f) = ``ratio0``.
 
@@ -64,9 +65,9 @@ def solve_glide(cfg: ModelConfig, x0, h_f: float, gamma_f: float, ratio0: float,
         a0 = 5.5
     guess[3] = x0[3]  # no fuel burnt
     y = guess / scale[:, None]
-    tel = Telemetry(sinks=sinks, name="damped-P5 glide", state_names=["h~", "V~", "gamma~", "m~"], x_name=X_NAME)
+    tel = glide_telemetry(cfg, r_f, scale, _alpha, sinks, "damped-P5 glide", X_NAME)
     res = solve_bvp(fun, bc, tau, y, np.array([a0, 0.0, 0.0]), tol=tol, max_iter=40, telemetry=tel,
-                    **ENGINE_OPTIONS)
+                    method=method, **ENGINE_OPTIONS)
     out = dict(success=bool(res.success), message=res.message, iterations=int(res.niter))
     if not res.success:
         return out

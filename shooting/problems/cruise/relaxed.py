@@ -25,6 +25,7 @@ switching points as unknowns (:func:`shooting.problems.cruise.solve_case`, ``rou
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass
 
@@ -37,6 +38,7 @@ from ...errors import InputError
 from .ocp import CruiseOCP, arc_nodes
 from .seed import augmented_seed_states, costate_seed
 from .shoot import ENGINE_OPTIONS, X_NAME
+from .telemetry import relaxed_physical, with_physical
 
 __all__ = ["RelaxedCruise", "relaxed_guess", "solve_relaxed", "arc_structure", "discover_arcs",
            "probe_structure", "EPS_SCHEDULE", "ARC_NAMES"]
@@ -132,12 +134,13 @@ def _bc_single(ocp_single, bc_factory):
 
 
 def solve_relaxed(ocp: CruiseOCP, bc_factory, x, y, p, eps_abs, *, tol: float = 1e-8, max_iter: int = 40,
-                  sinks=None, name: str = "relaxed", log=None):
+                  sinks=None, name: str = "relaxed", log=None, method: str = "newton"):
     """Continue the relaxed problem through the eps values ``eps_abs`` (decreasing).
 
     ``bc_factory(ocp_single)`` gives the bang-bang boundary conditions ``bc(ya, yb, p, ys)`` of the
     single-arc problem (e.g. ``lambda o: periodic_bc(o, "gamma0")``).  Each step starts from the
-    previous solution; a failed step ends the path (the last converged eps is kept).
+    previous solution; a failed step ends the path (the last converged eps is kept).  ``method``:
+    the engine's root solver ("newton", "hybr", "lm").
 
     Returns
     -------
@@ -150,9 +153,11 @@ def solve_relaxed(ocp: CruiseOCP, bc_factory, x, y, p, eps_abs, *, tol: float = 
     for eps in eps_abs:
         prob = RelaxedCruise(o1, float(eps))
         t0 = time.perf_counter()
-        tel = Telemetry(sinks=sinks, state_names=o1.state_names, x_name=X_NAME, name=f"{name} eps={eps:.3g}",
+        tel = Telemetry(sinks=with_physical(sinks, functools.partial(relaxed_physical, prob)),
+                        state_names=o1.state_names, x_name=X_NAME, name=f"{name} eps={eps:.3g}",
                         model=o1.cfg.as_dict(), problem={"case": name, "relaxed_eps": float(eps)})
-        r = solve_bvp(prob.fun, bc, x, y, p, tol=tol, bc_tol=tol, max_iter=max_iter, telemetry=tel, **ENGINE_OPTIONS)
+        r = solve_bvp(prob.fun, bc, x, y, p, tol=tol, bc_tol=tol, max_iter=max_iter, telemetry=tel,
+                      method=method, **ENGINE_OPTIONS)
         step = dict(eps=float(eps), success=bool(r.success), iterations=int(r.niter), message=r.message,
                     time_s=time.perf_counter() - t0)
         if log:
@@ -200,7 +205,7 @@ def _singular_candidate(fractions) -> bool:
 
 
 def probe_structure(ocp: CruiseOCP, res, bc_factory, schedule=(0.1, 0.03, 0.01, 0.003), n_nodes: int = 41,
-                    tol: float = 1e-8, max_iter: int = 30) -> dict:
+                    tol: float = 1e-8, max_iter: int = 30, method: str = "newton") -> dict:
     """The relaxed throttle started from a converged bang-bang solution ``res`` of ``ocp``.
 
     Says whether the arcs of that solution survive relaxation and whether the throttle stays
@@ -218,7 +223,7 @@ def probe_structure(ocp: CruiseOCP, res, bc_factory, schedule=(0.1, 0.03, 0.01, 
     p = np.array([ocp.nu(p_bb)]) if ocp.i_nu is not None else np.zeros(0)
     o = dataclasses.replace(ocp, free_range=False, r_f_m=float(ocp.r_f(p_bb)))
     steps, last = solve_relaxed(o, bc_factory, x, y, p, [f * scale for f in schedule], tol=tol, max_iter=max_iter,
-                                name="probe")
+                                name="probe", method=method)
     if last is None:
         return dict(success=False, message=f"the relaxed problem did not converge: {steps[0]['message']}")
     st = arc_structure(last[0], last[1].sol, last[1].p)
@@ -235,7 +240,7 @@ def probe_structure(ocp: CruiseOCP, res, bc_factory, schedule=(0.1, 0.03, 0.01, 
 
 def discover_arcs(ocp: CruiseOCP, seed, p_seed, bc_factory, *, terminal: str = "periodic",
                   schedule=EPS_SCHEDULE, n_nodes: int = 41, nodes_per_arc: int = 10, tol: float = 1e-8,
-                  max_iter: int = 40, log=None, name: str = "relaxed", sinks=None) -> dict:
+                  max_iter: int = 40, log=None, name: str = "relaxed", sinks=None, method: str = "newton") -> dict:
     """Relaxed-throttle continuation from a seed, and the arc structure it finds.
 
     Parameters
@@ -253,7 +258,7 @@ def discover_arcs(ocp: CruiseOCP, seed, p_seed, bc_factory, *, terminal: str = "
         Nodes of the relaxed problem's initial mesh (uniform in tau).
     nodes_per_arc : int
         Nodes per arc of the bang-bang guess returned.
-    tol, max_iter : engine tolerance and iteration budget of each relaxed solve.
+    tol, max_iter, method : engine tolerance, iteration budget and root solver of each relaxed solve.
     sinks : telemetry sink(s), optional
         Every relaxed solve of the eps path is streamed to them (one solve per eps).
 
@@ -270,7 +275,7 @@ def discover_arcs(ocp: CruiseOCP, seed, p_seed, bc_factory, *, terminal: str = "
     scale = float(np.max(np.abs(D)))
     eps_abs = [f * scale for f in schedule]
     steps, last = solve_relaxed(ocp, bc_factory, x, y, p, eps_abs, tol=tol, max_iter=max_iter, log=log, name=name,
-                                sinks=sinks)
+                                sinks=sinks, method=method)
     out = dict(steps=steps, delta_scale=scale, costate_fit=fit)
     if last is None:
         out.update(success=False, message=f"the relaxed problem did not converge at eps = {eps_abs[0]:.3g}: "

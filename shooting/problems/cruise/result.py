@@ -60,7 +60,7 @@ SUMMARY_KEYS = ("case", "status", "success", "message", "optimal", "J_kg_m", "J_
                 "r_f_m", "r_u_m", "r_d_m", "switches_m", "mean_mach", "nu", "energy", "checks", "route",
                 "continuation", "range_continuation", "r_f_second_order", "phase", "arc_discovery",
                 "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
-                "glide_alpha_law_deg", "parameterized",
+                "glide_alpha_law_deg", "parameterized", "floquet_multipliers", "target",
                 "seed", "paper", "atmosphere", "us1976", "histories_max", "model")
 
 
@@ -123,6 +123,13 @@ class CruiseResult(OptimizeResult):
         The re-solve under the tabulated 1976 standard.
     parameterized : dict
         The comparison with the parameterized optimum (:func:`~.compare.compare_with_parameterized`).
+    floquet_multipliers : dict
+        Periodic cases: the Floquet multipliers of the physical states (and of the canonical
+        system) over one period, and whether the cycle is open-loop stable
+        (:func:`~.floquet.cruise_floquet`).
+    target : dict
+        The energy level and r_f asked for (``solve_case(mean_mach=, range_m=)``), where the
+        continuation started and its steps (:func:`~.solve.solve_at_level`).
     """
 
     case: str
@@ -180,6 +187,8 @@ class CruiseResult(OptimizeResult):
     seed_J_us1976_kg_m: float
     us1976_solve_time_s: float
     parameterized: dict
+    floquet_multipliers: dict
+    target: dict
 
     def __setitem__(self, key, value):
         if key not in _FIELDS:

@@ -52,13 +52,15 @@ class SolveOptions:
 
     tol : engine tolerance (scaled continuity defects and boundary residuals);
     max_iter : engine iterations of a solve from a seed; nodes_per_arc : nodes of a seed guess;
-    verbose : engine verbosity.
+    verbose : engine verbosity; method : the engine's root solver of every solve ("newton",
+    "hybr", "lm").
     """
 
     tol: float = 1e-10
     max_iter: int = 40
     nodes_per_arc: int = 10
     verbose: int = 0
+    method: str = "newton"
 
 
 @dataclass
@@ -143,7 +145,8 @@ def route_seed(s: CaseSetup) -> Reached:
     x, y, p, fit = guess_from_seed(ocp, seed, initial_p(ocp, seed), s.opts.nodes_per_arc, terminal)
     if s.perturb is not None:
         x, y, p = s.perturb(x, y, p)
-    res = engine_solve(ocp, bc, x, y, p, s.opts.tol, s.opts.max_iter, s.sinks, s.name, s.opts.verbose)
+    res = engine_solve(ocp, bc, x, y, p, s.opts.tol, s.opts.max_iter, s.sinks, s.name, s.opts.verbose,
+                       method=s.opts.method)
     return Reached(ocp=ocp, res=res, bc=bc, phase=phase, fit=fit)
 
 
@@ -163,7 +166,7 @@ def route_relaxed(s: CaseSetup) -> Reached:
     ocp0 = ocp_for(s.case, s.cfg, s.seed, s.m0)
     ocp_fixed = dataclasses.replace(ocp0, free_range=False)
     disc = discover_arcs(ocp_fixed, s.seed, initial_p(ocp_fixed, s.seed), lambda o: periodic_bc(o, phase),
-                         log=s.log, name=s.name, sinks=s.sinks)
+                         log=s.log, name=s.name, sinks=s.sinks, method=s.opts.method)
     if not disc["success"]:
         steps = disc.get("steps", [])
         out = base_result(s, route="relaxed", solve_time_s=time.perf_counter() - t0,
@@ -179,7 +182,8 @@ def route_relaxed(s: CaseSetup) -> Reached:
     if s.perturb is not None:
         x, y, p = s.perturb(x, y, p)
     bc = periodic_bc(ocp, phase)
-    res = engine_solve(ocp, bc, x, y, p, s.opts.tol, s.opts.max_iter, s.sinks, s.name, s.opts.verbose)
+    res = engine_solve(ocp, bc, x, y, p, s.opts.tol, s.opts.max_iter, s.sinks, s.name, s.opts.verbose,
+                       method=s.opts.method)
     return Reached(ocp=ocp, res=res, bc=bc, phase=phase, disc=disc)
 
 
@@ -242,7 +246,8 @@ def route_continued(s: CaseSetup) -> Reached:
     if s.log:
         s.log(f"{s.name}: continuation from {prev['case']} (mean Mach {M_start:.4f} -> {s.seed.mean_mach:.4f})")
     phase = prev["phase"]
-    res = engine_solve(ocp, periodic_bc(ocp, phase), x, y, p, opts.tol, opts.max_iter, None, s.name, opts.verbose)
+    res = engine_solve(ocp, periodic_bc(ocp, phase), x, y, p, opts.tol, opts.max_iter, None, s.name, opts.verbose,
+                       method=opts.method)
     steps = [(M_start, bool(res.success), int(res.niter))]
     if res.success:
         if ocp.n_switch == 2 and not ocp.mass_varying:
@@ -252,12 +257,13 @@ def route_continued(s: CaseSetup) -> Reached:
             x, y = strip_switch_nodes(res.x, res.y, res.p, ocp.n_switch)
             p = res.p
         ocp, res, more = continuation_mean_mach(ocp, phase, x, y, p, s.seed.mean_mach, opts.tol, opts.max_iter,
-                                                verbose=opts.verbose, log=s.log)
+                                                verbose=opts.verbose, log=s.log, method=opts.method)
         steps += more
     bc = periodic_bc(ocp, phase)
     if res.success and s.sinks is not None:  # the final solve once more, logged
         xx, yy = strip_switch_nodes(res.x, res.y, res.p, ocp.n_switch)
-        res = engine_solve(ocp, bc, xx, yy, res.p, opts.tol, opts.max_iter, s.sinks, s.name, opts.verbose)
+        res = engine_solve(ocp, bc, xx, yy, res.p, opts.tol, opts.max_iter, s.sinks, s.name, opts.verbose,
+                           method=opts.method)
     return Reached(ocp=ocp, res=res, bc=bc, phase=phase, steps=steps)
 
 
@@ -268,7 +274,7 @@ def route_glide(s: CaseSetup) -> Reached:
     x0, h_f, gamma_f = damped_ends(sp, seed, cfg)
     ratio0 = ke_pe_ratio(x0[0], x0[1], cfg)
     t0 = time.perf_counter()
-    g = solve_glide(cfg, x0, h_f, gamma_f, ratio0, sp["r_f_m"], seed=seed, sinks=s.sinks)
+    g = solve_glide(cfg, x0, h_f, gamma_f, ratio0, sp["r_f_m"], seed=seed, sinks=s.sinks, method=s.opts.method)
     se = seed_energy(seed, cfg)
     out = base_result(s, route="glide", solve_time_s=time.perf_counter() - t0, iterations=g["iterations"], nfev=0,
                       continuation=[],

@@ -23,21 +23,29 @@ ENGINE_OPTIONS = dict(newton_tol="tol", rtol=1e-10, atol=1e-12, steps_per_segmen
 
 
 def telemetry_for(ocp: CruiseOCP, name: str, sinks=None, **problem) -> Telemetry:
-    """Telemetry of a solve of ``ocp`` named ``name`` (``problem``: further metadata)."""
-    return Telemetry(sinks=sinks, state_names=ocp.state_names, x_name=X_NAME, name=name,
-                     problem={"case": name, **problem}, model=ocp.cfg.as_dict())
+    """Telemetry of a solve of ``ocp`` named ``name`` (``problem``: further metadata).
+
+    The sinks are wrapped so that every record with states also carries the physical
+    quantities against range (:mod:`shooting.problems.cruise.telemetry`).
+    """
+    from .telemetry import cruise_converter, with_physical
+
+    return Telemetry(sinks=with_physical(sinks, cruise_converter(ocp)), state_names=ocp.state_names, x_name=X_NAME,
+                     name=name, problem={"case": name, **problem}, model=ocp.cfg.as_dict())
 
 
 def engine_solve(ocp: CruiseOCP, bc, x, y, p, tol: float, max_iter: int, sinks, name: str, verbose: int = 0,
-                 **options):
+                 method: str = "newton", **options):
     """Solve the bang-bang problem ``ocp`` with boundary conditions ``bc`` from nodes ``x`` (m,),
     node states ``y`` (n, m) and parameters ``p`` (k,).
 
-    ``tol`` is both the engine's continuity and boundary tolerance; ``options`` go to
-    :func:`~shooting.engine.solve_bvp` (e.g. ``rtol``, ``refine``).  Returns the engine result.
+    ``tol`` is both the engine's continuity and boundary tolerance; ``method`` the root solver
+    ("newton": the engine's sparse Newton; "hybr" / "lm": ``scipy.optimize.root`` with the
+    analytic shooting Jacobian); ``options`` go to :func:`~shooting.engine.solve_bvp` (e.g.
+    ``rtol``, ``refine``).  Returns the engine result.
     """
     return solve_bvp(ocp.fun, bc, x, y, p, switches=list(range(ocp.n_switch)), tol=tol, bc_tol=tol,
-                     max_iter=max_iter, verbose=verbose,
+                     max_iter=max_iter, verbose=verbose, method=method,
                      telemetry=telemetry_for(ocp, name, sinks, throttle_arcs=list(ocp.throttle)),
                      **{**ENGINE_OPTIONS, **options})
 

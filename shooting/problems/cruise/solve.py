@@ -20,17 +20,24 @@ import numpy as np
 from ...errors import InputError
 from ...models.config import DEFAULT, ModelConfig
 from .assess import assess
-from .cases import CASES
+from .cases import CASES, check_level
 from .compare import compare_with_parameterized, resolve_us1976
 from .conditions import integrate_solution, periodic_bc
-from .continuation import continuation_free_range, ensure_minimum_in_range
+from .continuation import continuation_free_range, continuation_to_level, ensure_minimum_in_range
+from .floquet import cruise_floquet
 from .result import MESSAGES, CruiseResult, CruiseStatus
 from .routes import (ROUTES, CaseSetup, SolveOptions, base_result, case_setup, check_route, discovery_summary,
                      route_function)
 from .seed import ocp_for
 from .shoot import engine_solve, strip_switch_nodes
 
-__all__ = ["solve_case", "solve_free_range", "polish", "SolveOptions"]
+__all__ = ["solve_case", "solve_free_range", "solve_at_level", "polish", "SolveOptions", "finish_case"]
+
+
+#: the fields of a solution that a solution continued from it does not inherit (they describe
+#: that solution only: its checks and histories, its re-solve, comparison and multipliers)
+_NOT_INHERITED = ("checks", "histories", "y0", "p", "parameterized", "us1976", "J_us1976_kg_m",
+                  "seed_J_us1976_kg_m", "us1976_solve_time_s", "floquet_multipliers", "target")
 
 
 def _not_converged(out: CruiseResult, detail: str) -> CruiseResult:
@@ -72,7 +79,8 @@ def _solve(name: str, base: ModelConfig, opts: SolveOptions, *, route=None, para
     ocp, res, bc, phase = reached.ocp, reached.res, reached.bc, reached.phase
     r_f_check = None
     if res.success and ocp.free_range and case.kind == "periodic":  # a minimum over r_f, not just stationary
-        ocp, res, r_f_check = ensure_minimum_in_range(ocp, res, phase, name, opts.tol, opts.max_iter, sinks, log)
+        ocp, res, r_f_check = ensure_minimum_in_range(ocp, res, phase, name, opts.tol, opts.max_iter, sinks, log,
+                                                      method=opts.method)
         bc = periodic_bc(ocp, phase)
     out = base_result(s, ocp=ocp, engine=res, seed_fit=reached.fit, solve_time_s=time.perf_counter() - t0,
                       iterations=int(res.niter), nfev=int(res.nfev), engine_residual=float(res.residual_norm),
@@ -93,10 +101,26 @@ def _solve(name: str, base: ModelConfig, opts: SolveOptions, *, route=None, para
                        message=MESSAGES[CruiseStatus.RANGE_MAXIMUM].format(detail=r_f_check.get("message", "")))
     if solution_cache is not None and out.success:
         solution_cache[name] = out
-    if both_atmospheres:
-        resolve_us1976(out, ocp, res, p, case, opts.tol, opts.max_iter, sinks, name, opts.verbose)
-    if compare and out.success and case.kind == "periodic":
-        out["parameterized"] = compare_with_parameterized(out, base, tol=opts.tol, log=log)
+    return finish_case(out, base, opts, sinks=sinks, both_atmospheres=both_atmospheres, compare=compare, log=log)
+
+
+def finish_case(out: CruiseResult, base: ModelConfig, opts: SolveOptions, *, sinks=None, both_atmospheres=False,
+                compare=False, floquet=True, log=None) -> CruiseResult:
+    """The stages after a converged solve (each independent of the others): the Floquet
+    multipliers (periodic cases, :func:`~.floquet.cruise_floquet`), the re-solve under the 1976
+    standard and the comparison with the parameterized optimum, as asked.  ``out`` is updated."""
+    case = CASES[out["case"]] if out["case"] in CASES else None
+    periodic = out.get("kind") == "periodic"
+    if not out.get("success") or "ocp" not in out or "engine" not in out:
+        return out
+    ocp, res = out["ocp"], out["engine"]
+    if floquet and periodic:
+        out["floquet_multipliers"] = cruise_floquet(ocp, res)
+    if both_atmospheres and case is not None:
+        resolve_us1976(out, ocp, res, np.asarray(res.p, float), case, opts.tol, opts.max_iter, sinks, out["case"],
+                       opts.verbose, method=opts.method)
+    if compare and periodic and case is not None:
+        out["parameterized"] = compare_with_parameterized(out, base, tol=opts.tol, log=log, method=opts.method)
     return out
 
 
@@ -107,8 +131,8 @@ def _free_range_from(name: str, prev: CruiseResult, opts: SolveOptions, sinks, l
         return prev
     t0 = time.perf_counter()
     ocp, res, steps, msg = continuation_free_range(prev, opts.tol, opts.max_iter, verbose=opts.verbose, log=log,
-                                                   sinks=sinks)
-    out = CruiseResult({k: v for k, v in prev.items() if k not in ("checks", "histories", "y0", "p")})
+                                                   sinks=sinks, method=opts.method)
+    out = CruiseResult({k: v for k, v in prev.items() if k not in _NOT_INHERITED})
     out.update(route=f"{prev['route']} + r_f continuation", range_continuation=dict(steps=steps, message=msg),
                solve_time_s=prev["solve_time_s"] + time.perf_counter() - t0)
     if res is None:
@@ -116,12 +140,12 @@ def _free_range_from(name: str, prev: CruiseResult, opts: SolveOptions, sinks, l
     out.update(ocp=ocp, engine=res, iterations=int(res.niter), nfev=int(res.nfev),
                engine_residual=float(res.residual_norm))
     assess(out, ocp, res.y[:, 0], np.asarray(res.p, float), CASES[name])
-    return out
+    return finish_case(out, DEFAULT, opts, both_atmospheres=False, compare=False)
 
 
 def solve_free_range(name: str, base: ModelConfig = DEFAULT, *, prev: CruiseResult | None = None,
                      tol: float = 1e-10, max_iter: int = 40, sinks=None, seed_cache=None, solution_cache=None,
-                     log=None, verbose: int = 0, **kw) -> CruiseResult:
+                     log=None, verbose: int = 0, method: str = "newton", **kw) -> CruiseResult:
     """The free-r_f variant of a fixed-r_f periodic case (P1-P3): its fixed-r_f solution
     (``prev``, or :func:`solve_case` with the keywords ``kw``), then the continuation in r_f
     (:func:`~.continuation.continuation_free_range`).  Key ``range_continuation`` holds the r_f
@@ -129,15 +153,53 @@ def solve_free_range(name: str, base: ModelConfig = DEFAULT, *, prev: CruiseResu
     (No re-solve under the 1976 standard for this variant.)"""
     if prev is None:
         prev = solve_case(name, base, tol=tol, max_iter=max_iter, both_atmospheres=False, seed_cache=seed_cache,
-                          solution_cache=solution_cache, log=log, verbose=verbose, **kw)
-    return _free_range_from(name, prev, SolveOptions(tol, max_iter, verbose=verbose), sinks, log)
+                          solution_cache=solution_cache, log=log, verbose=verbose, method=method, **kw)
+    return _free_range_from(name, prev, SolveOptions(tol, max_iter, verbose=verbose, method=method), sinks, log)
+
+
+def solve_at_level(prev: CruiseResult, *, mean_mach: float | None = None, range_m: float | None = None,
+                   base: ModelConfig = DEFAULT, opts: SolveOptions | None = None, sinks=None, log=None,
+                   both_atmospheres: bool = False, compare: bool = False) -> CruiseResult:
+    """A converged periodic solution ``prev`` (any energy level and r_f of its case) continued to
+    the range-mean Mach number ``mean_mach`` and the fixed range ``range_m`` (m; None keeps prev's)
+    (:func:`~.continuation.continuation_to_level`), its final solve streamed to ``sinks``, then
+    assessed and finished like :func:`solve_case` (:func:`finish_case`).  Key ``target`` holds the
+    level asked for, where the path started and its steps; a stalled path gives status
+    NOT_CONVERGED with the place it stalled."""
+    opts = opts or SolveOptions()
+    check_level(mean_mach, range_m, base)
+    name = prev["case"]
+    if not prev.get("success") or prev.get("kind") != "periodic":
+        raise InputError("start", f"the solution of {name} to continue from is not a converged periodic one",
+                         "a converged periodic case")
+    t0 = time.perf_counter()
+    o0, phase = prev["ocp"], prev["phase"]
+    ocp, res, steps, msg = continuation_to_level(o0, phase, prev.engine, mean_mach, range_m, opts.tol, opts.max_iter,
+                                                 log=log, method=opts.method)
+    target = dict(mean_mach=mean_mach, range_m=range_m, from_mean_mach=o0.mean_mach,
+                  from_r_f_m=float(o0.r_f(np.asarray(prev["p"], float))), steps=steps, message=msg)
+    out = CruiseResult({k: v for k, v in prev.items() if k not in _NOT_INHERITED})
+    out.update(target=target, route=f"{prev['route']} + continuation to the level asked")
+    if res.success and sinks is not None:  # the final solve once more, logged
+        xx, yy = strip_switch_nodes(res.x, res.y, res.p, ocp.n_switch)
+        res = engine_solve(ocp, periodic_bc(ocp, phase), xx, yy, res.p, opts.tol, opts.max_iter, sinks, name,
+                           opts.verbose, method=opts.method)
+    out.update(solve_time_s=time.perf_counter() - t0, iterations=int(res.niter), nfev=int(res.nfev),
+               engine_residual=float(res.residual_norm))
+    if not res.success:
+        out.update(ocp=ocp)
+        return _not_converged(out, msg if "stalled" in msg else res.message)
+    out.update(ocp=ocp, engine=res)
+    assess(out, ocp, res.y[:, 0], np.asarray(res.p, float), CASES[name])
+    return finish_case(out, base, opts, sinks=sinks, both_atmospheres=both_atmospheres, compare=compare, log=log)
 
 
 def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = None, params: dict | None = None,
                phase: str | None = None, free_range: bool | None = None, tol: float = 1e-10, max_iter: int = 40,
                nodes_per_arc: int = 10, sinks=None, both_atmospheres: bool = True, seed_cache: dict | None = None,
                solution_cache: dict | None = None, perturb=None, verbose: int = 0, log=None,
-               compare: bool = False) -> CruiseResult:
+               compare: bool = False, method: str = "newton", mean_mach: float | None = None,
+               range_m: float | None = None) -> CruiseResult:
     """Solve one exact case.
 
     Parameters
@@ -179,6 +241,13 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
     compare : bool
         Periodic cases: also solve at the energy level of the parameterized optimum and compare
         (:func:`~.compare.compare_with_parameterized`; result key ``parameterized``).
+    method : {"newton", "hybr", "lm"}
+        Root solver of every engine solve of the case (continuations, re-solves, comparison):
+        the engine's sparse Newton, or ``scipy.optimize.root`` with the analytic shooting Jacobian.
+    mean_mach, range_m : float, optional
+        Periodic cases: the energy level (range-mean Mach number, within
+        :data:`~.cases.MEAN_MACH_RANGE`) and the fixed range r_f (m) asked for, reached by
+        continuation from the case's own solution (:func:`solve_at_level`; key ``target``).
 
     Returns
     -------
@@ -188,8 +257,20 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
         raise InputError("free_range", "the damped case's r_f is part of its end conditions", "periodic cases")
     if name not in CASES:
         raise InputError("case", f"unknown case {name!r}", " | ".join(CASES))
-    opts = SolveOptions(tol, max_iter, nodes_per_arc, verbose)
+    opts = SolveOptions(tol, max_iter, nodes_per_arc, verbose, method)
     check_route(route or ROUTES[name], CASES[name])
+    if mean_mach is not None or range_m is not None:
+        if CASES[name].kind != "periodic":
+            raise InputError("mean_mach/range_m", "apply to the periodic cases only", "periodic-P1 .. periodic-P4")
+        check_level(mean_mach, range_m, base)
+        own = solve_case(name, base, route=route, params=params, phase=phase, free_range=free_range, tol=tol,
+                         max_iter=max_iter, nodes_per_arc=nodes_per_arc, both_atmospheres=False,
+                         seed_cache=seed_cache, solution_cache=solution_cache, perturb=perturb, verbose=verbose,
+                         log=log, method=method)
+        if not own.success:
+            return own
+        return solve_at_level(own, mean_mach=mean_mach, range_m=range_m, base=base, opts=opts, sinks=sinks, log=log,
+                              both_atmospheres=both_atmospheres, compare=compare)
     to_free = bool(free_range) and not CASES[name].free_range
     prev = None
     if (route or ROUTES[name]) in CASES:  # the variant continued to r_f free shares no solution
@@ -203,7 +284,8 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
 
 
 def polish(name: str, restart: dict, base: ModelConfig = DEFAULT, *, tol: float = 1e-10, max_iter: int = 20,
-           sinks=None, n_nodes: int = 12, seed_cache: dict | None = None, verbose: int = 0) -> CruiseResult:
+           sinks=None, n_nodes: int = 12, seed_cache: dict | None = None, verbose: int = 0,
+           method: str = "newton") -> CruiseResult:
     """Re-converge a periodic case from a stored solution (``CruiseResult.summary()["restart"]``).
 
     The initial state ``y0`` and parameters ``p`` are integrated forward to give the nodes; the
@@ -219,7 +301,8 @@ def polish(name: str, restart: dict, base: ModelConfig = DEFAULT, *, tol: float 
     x, idx = np.unique(np.round(tr["tau"], 13), return_index=True)
     x, y = strip_switch_nodes(x, tr["Y"][:, idx], p, ocp.n_switch)
     t0 = time.perf_counter()
-    res = engine_solve(ocp, periodic_bc(ocp, restart["phase"]), x, y, p, tol, max_iter, sinks, name, verbose)
+    res = engine_solve(ocp, periodic_bc(ocp, restart["phase"]), x, y, p, tol, max_iter, sinks, name, verbose,
+                       method=method)
     s = CaseSetup(name, case, cfg, sp, seed, defect0, t_seed)
     out = base_result(s, ocp=ocp, engine=res, solve_time_s=time.perf_counter() - t0, iterations=int(res.niter),
                       nfev=int(res.nfev), engine_residual=float(res.residual_norm), phase=restart["phase"],

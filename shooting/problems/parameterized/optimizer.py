@@ -255,8 +255,10 @@ def _failure_message(mode, smsg, viol, ctol, K, kkt_tol) -> str:
 
 def _start_info(spec, free, held, env, mcfg, maxiter, ftol, fd_step, ctol, eval_options) -> dict:
     """The telemetry ``start`` payload of one optimization."""
+    fixed = [n for n in FREE[spec.name] if n not in free]  # held at the start beyond the case's own
+    run_name = f"{spec.name} optimum" + (f", {', '.join(fixed)} fixed" if fixed else "")
     return dict(solver=f"parameterized.{spec.name}", problem=dict(
-        case=spec.name, description=spec.description, free=list(free), fixed=list(held),
+        name=run_name, case=spec.name, description=spec.description, free=list(free), fixed=list(held),
         envelope={k: list(v) for k, v in env.items()}),
         options=dict(method="SLSQP", maxiter=maxiter, ftol=ftol, fd_step=fd_step, ctol=ctol,
                      residual_norm="objective J_kg_m", **eval_options),

@@ -1,0 +1,115 @@
+"""Where the independent solves of a pipeline run: Dask distributed, or in this process.
+
+:func:`open_client` yields a client with ``submit(fn, *args, key=...)`` (arguments may be the
+futures of earlier submissions: a task runs once its inputs are done), ``as_completed`` and a
+``scheduler`` description:
+
+* ``scheduler`` given (``tcp://host:8786``): an existing Dask scheduler, e.g. a cluster started
+  with dask-jobqueue on SLURM/PBS or any Dask deployment;
+* ``workers > 1``: a :class:`distributed.LocalCluster` of ``workers`` single-threaded processes
+  on this machine (the solves hold the GIL: threads would not run them in parallel);
+* ``workers == 1``: :class:`SerialClient`, the same interface evaluated in this process, in
+  submission order (no Dask needed; profiles and cheap tests).
+
+Nothing here is cruise-specific.
+"""
+from __future__ import annotations
+
+import logging
+import os
+from contextlib import contextmanager
+
+__all__ = ["open_client", "SerialClient", "Done", "default_workers"]
+
+
+def default_workers() -> int:
+    """The number of cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class Done:
+    """A computation already evaluated (the future of :class:`SerialClient`)."""
+
+    def __init__(self, key, value=None, error=None):
+        self.key, self._value, self._error = key, value, error
+
+    def result(self):
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+    def done(self) -> bool:
+        return True
+
+    @property
+    def status(self) -> str:
+        return "error" if self._error is not None else "finished"
+
+
+class SerialClient:
+    """:func:`open_client`'s interface evaluated at once, in this process."""
+
+    scheduler = "serial (this process)"
+    workers = 1
+
+    def submit(self, fn, *args, key=None, **kw):
+        args = [a.result() if isinstance(a, Done) else a for a in args]
+        kw = {k: (v.result() if isinstance(v, Done) else v) for k, v in kw.items()}
+        try:
+            return Done(key, fn(*args, **kw))
+        except Exception as exc:  # raised again by result(), as a Dask future does
+            return Done(key, error=exc)
+
+    @staticmethod
+    def as_completed(futures):
+        return iter(list(futures))
+
+
+class _DaskClient:
+    """A :class:`distributed.Client` with the interface above."""
+
+    def __init__(self, client, description: str, workers: int):
+        self.client, self.scheduler, self.workers = client, description, workers
+
+    def submit(self, fn, *args, key=None, **kw):
+        return self.client.submit(fn, *args, key=key, pure=False, **kw)
+
+    @staticmethod
+    def as_completed(futures):
+        from distributed import as_completed
+
+        return as_completed(list(futures))
+
+
+@contextmanager
+def open_client(scheduler: str | None = None, workers: int | None = None):
+    """A client (see the module docstring); a LocalCluster started here is closed on exit.
+
+    ``workers`` defaults to :func:`default_workers`.  With a ``scheduler`` address the workers
+    are those of that cluster (``workers`` is then only reported).
+    """
+    if scheduler is None and (workers or default_workers()) == 1:
+        yield SerialClient()
+        return
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        client = Client(scheduler)
+        try:
+            n = len(client.scheduler_info().get("workers", {}))
+            yield _DaskClient(client, scheduler, n)
+        finally:
+            client.close()
+        return
+    n = workers or default_workers()
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    client = Client(cluster)
+    try:
+        yield _DaskClient(client, f"LocalCluster ({n} worker processes)", n)
+    finally:
+        client.close()
+        cluster.close()
