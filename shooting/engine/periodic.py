@@ -36,6 +36,7 @@ from ..errors import InputError
 from ._model import fd_jacobian
 from ._recording import LEGACY_KEYWORDS, resolve_telemetry
 from ._result import BVPResult
+from .sinks import with_physical
 from .solver import solve_bvp
 
 __all__ = ["time_scaled", "solve_periodic", "phase_condition", "monodromy", "floquet_multipliers"]
@@ -218,7 +219,7 @@ def solve_periodic(fun, x, y, p=None, *, fun_jac=None, phase=None, bc=None, bc_j
         return np.concatenate([ya - yb, [c(ya, q[:-1])], extra])
 
     tau = (x - t0) / T0
-    telemetry = _periodic_telemetry(fun, T0, options)
+    telemetry = _periodic_telemetry(fun, T0, t0, n, options)
     res = solve_bvp(fun_s, bc_s, tau, y, np.concatenate([pu, [T0]]), fun_jac=jac_s,
                     telemetry=telemetry, **options)
     out = _to_physical(res, t0, n, k)
@@ -289,13 +290,26 @@ def floquet_multipliers(M):
     return mu[np.argsort(-np.abs(mu), kind="stable")]
 
 
-def _periodic_telemetry(fun, T0, options):
+def _periodic_telemetry(fun, T0, t0, n, options):
     """The caller's telemetry (``telemetry``, ``sinks`` or the deprecated keywords, taken out of
-    ``options``), named after ``fun`` by default, its problem marked periodic with the period guess."""
+    ``options``), named after ``fun`` by default, its problem marked periodic with the period guess.
+
+    The engine solves in the scaled time tau = (t - t0)/T; the sinks also get a ``physical`` block
+    against the physical time ``t_s`` = t0 + T tau (T the current period iterate) with the states
+    under their names, so a plot of the orbit reads in seconds, not in tau from 0 to 1.
+    """
     legacy = {kw: options.pop(kw) for kw in LEGACY_KEYWORDS if kw in options}
     tel = resolve_telemetry(options.pop("telemetry", None), options.pop("sinks", None), legacy)
     problem = {**(tel.problem or {}), "periodic": True, "period_guess": T0}
-    return replace(tel, name=tel.name or getattr(fun, "__name__", "periodic"), problem=problem)
+    names = list(tel.state_names) if tel.state_names is not None else [f"y{i}" for i in range(n)]
+
+    def in_seconds(tau, Y, q):
+        T = T0 if q is None or np.size(q) == 0 else float(np.ravel(q)[-1])
+        Y = np.asarray(Y, float)
+        return {"t_s": t0 + T * np.asarray(tau, float), **{nm: Y[i] for i, nm in enumerate(names)}}
+
+    return replace(tel, sinks=with_physical(tel.sinks, in_seconds, "t_s"),
+                   name=tel.name or getattr(fun, "__name__", "periodic"), problem=problem)
 
 
 def _to_physical(res, t0, n, k):

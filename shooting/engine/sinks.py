@@ -45,7 +45,9 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Any, Mapping, Protocol, Sequence, runtime_checkable
 
-__all__ = ["Sink", "NullSink", "Tee", "as_sink", "Telemetry"]
+import numpy as np
+
+__all__ = ["Sink", "NullSink", "Tee", "as_sink", "Telemetry", "PhysicalSink", "with_physical"]
 
 
 @runtime_checkable
@@ -144,3 +146,54 @@ class Telemetry:
     def with_sinks(self, sinks) -> "Telemetry":
         """A copy sending to ``sinks`` instead (``None`` keeps the current ones)."""
         return self if sinks is None else replace(self, sinks=sinks)
+
+
+class PhysicalSink:
+    """Sink adapter: forwards every event to ``inner``, adding a ``physical`` block to every record
+    that carries states (``trajectory`` or ``nodes``): quantities a person reads, with units in
+    their names, computed from the solver's (possibly scaled) states.
+
+    Parameters
+    ----------
+    inner : Sink
+        The sinks the engine would have written to.
+    convert : callable
+        ``convert(tau (K,), Y (n, K), p (k,) or None) -> {name: (K,)}``.
+    x_name : str
+        The key of the block's abscissa (sent as ``info["physical_x"]``).
+    """
+
+    def __init__(self, inner, convert, x_name: str = "x"):
+        self.inner = inner
+        self.convert = convert
+        self.x_name = x_name
+
+    def _with_physical(self, record: Mapping[str, Any]) -> dict:
+        rec = dict(record)
+        states = rec.get("trajectory") or rec.get("nodes")
+        if isinstance(states, Mapping) and "x" in states and "y" in states:
+            try:
+                with np.errstate(all="ignore"):
+                    rec["physical"] = self.convert(states["x"], states["y"], rec.get("p"))
+            except Exception:  # noqa: BLE001 - a far-off iterate: log it without the block
+                pass
+        return rec
+
+    def start(self, info):
+        self.inner.start({**dict(info), "physical_x": self.x_name})
+
+    def iterate(self, record):
+        self.inner.iterate(self._with_physical(record))
+
+    def log(self, level, text):
+        self.inner.log(level, text)
+
+    def finish(self, final):
+        self.inner.finish(self._with_physical(final))
+
+
+def with_physical(sinks, convert, x_name: str = "x"):
+    """``sinks`` wrapped in a :class:`PhysicalSink`, or ``sinks`` itself when nothing listens."""
+    if sinks is None or isinstance(sinks, NullSink):
+        return sinks
+    return PhysicalSink(as_sink(sinks), convert, x_name)

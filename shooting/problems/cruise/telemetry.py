@@ -22,6 +22,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from ...engine.sinks import NullSink, Telemetry, as_sink
+from ...engine.sinks import PhysicalSink as _PhysicalSink
 from ...models.config import ModelConfig
 from ...models.dynamics import flight_point
 from ...models.energy import ke_pe_ratio, specific_energy_J_kg
@@ -189,50 +190,17 @@ def chain_physical(prob, sigma, Y, p) -> dict:
     return {k: np.asarray(out[k], float) for k in PHYSICAL_NAMES}
 
 
-class PhysicalSink:
-    """Sink adapter: forwards every event to ``inner``, adding a ``physical`` block.
-
-    Parameters
-    ----------
-    inner : Sink
-        The sinks the engine would have written to.
-    convert : callable
-        ``convert(tau (K,), Y (n, K), p (k,) or None) -> {name: (K,)}``.
-    x_name : str
-        The key of the block's abscissa (sent as ``info["physical_x"]``).
-    """
+class PhysicalSink(_PhysicalSink):
+    """The engine's ``physical``-block adapter (:class:`shooting.engine.sinks.PhysicalSink`) with
+    the cruise abscissa ``range_km`` by default."""
 
     def __init__(self, inner, convert: Callable, x_name: str = PHYSICAL_X):
-        self.inner = inner
-        self.convert = convert
-        self.x_name = x_name
-
-    def _with_physical(self, record: Mapping[str, Any]) -> dict:
-        rec = dict(record)
-        states = rec.get("trajectory") or rec.get("nodes")
-        if isinstance(states, Mapping) and "x" in states and "y" in states:
-            try:
-                with np.errstate(all="ignore"):
-                    rec["physical"] = self.convert(states["x"], states["y"], rec.get("p"))
-            except Exception:  # noqa: BLE001 - a far-off iterate: log it without the block
-                pass
-        return rec
-
-    def start(self, info):
-        self.inner.start({**dict(info), "physical_x": self.x_name})
-
-    def iterate(self, record):
-        self.inner.iterate(self._with_physical(record))
-
-    def log(self, level, text):
-        self.inner.log(level, text)
-
-    def finish(self, final):
-        self.inner.finish(self._with_physical(final))
+        super().__init__(inner, convert, x_name)
 
 
 def with_physical(sinks, convert: Callable, x_name: str = PHYSICAL_X):
-    """``sinks`` wrapped in a :class:`PhysicalSink`, or ``sinks`` itself when nothing listens."""
+    """``sinks`` wrapped in a :class:`PhysicalSink` (abscissa ``range_km``), or ``sinks`` itself
+    when nothing listens."""
     if sinks is None or isinstance(sinks, NullSink):
         return sinks
     return PhysicalSink(as_sink(sinks), convert, x_name)
