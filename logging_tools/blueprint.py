@@ -1,7 +1,7 @@
 """The default rerun blueprint of a recording (``rerun-sdk==0.41.*``): one tab per run.
 
 rerun 0.41 plots every time-series view against the *active* timeline of the time panel
-(views cannot pick their own yet, rerun issue 6828), so the blueprint
+(views cannot pick their own yet, an open rerun feature request, #6828 on its tracker), so the blueprint
 
 * opens on the range timeline (``TimePanel(timeline="range_mm")``) whenever a run logged a
   trajectory: the trajectory and controls views show at once;
