@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 import uuid
 
@@ -124,7 +125,10 @@ class RerunSink(FileSink):
         self.iterate_trajectories = bool(iterate_trajectories)
         self.flush_interval_s = max(float(flush_interval_s), 0.0)
         self._flushed = time.monotonic()
-        self._rec = rr.RecordingStream(self.name, recording_id=uuid.uuid4(), send_properties=True)
+        # rerun's application ID is an entry name (letters, digits, '-', '_'); the run's own name
+        # (dots, spaces) is kept as the recording name
+        app_id = re.sub(r"[^A-Za-z0-9_-]+", "-", self.name) or "solve"
+        self._rec = rr.RecordingStream(app_id, recording_id=uuid.uuid4(), send_properties=True)
         self._rec.save(str(self.path))
         self._rec.send_recording_name(self.name)
         self._runs: list[dict] = []  # per run: prefix, label, names, series (for the blueprint)
