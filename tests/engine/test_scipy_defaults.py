@@ -4,7 +4,6 @@ import inspect
 
 import numpy as np
 import pytest
-from scipy.special import erf
 
 from shooting import solve_bvp
 from shooting.engine._linear import singular_below
@@ -12,6 +11,7 @@ from shooting.engine._validation import RTOL_MIN, check_options
 from shooting.engine._fallback import fallback_methods
 from shooting.engine._root import ROOT_METHODS
 from shooting.engine.solver import _tightened
+from test_scipy_interface import shock  # the boundary-layer family with its erf solution
 
 from engine_support import RecordingSink
 
@@ -68,17 +68,6 @@ def test_exactly_representable_boundary_value_is_exact():
     assert res.status == 0
     np.testing.assert_array_equal(res.sol(x)[::2, 0], 0.0)
     np.testing.assert_allclose(res.sol(x)[::2], np.tile(x, (n, 1)), rtol=1e-7, atol=0)
-
-
-def shock(eps):
-    def fun(x, y):
-        return np.vstack((y[1], -(x * y[1] + eps * np.pi ** 2 * np.cos(np.pi * x)
-                                  + np.pi * x * np.sin(np.pi * x)) / eps))
-
-    def exact(x):
-        k = np.sqrt(2 * eps)
-        return np.cos(np.pi * x) + erf(x / k) / erf(1 / k)
-    return fun, exact
 
 
 def test_growing_segments_are_cut_by_their_growth(sink):
