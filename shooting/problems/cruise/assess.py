@@ -18,7 +18,7 @@ from .conditions import closure_defect, damped_ends, histories, integrate_soluti
 from .ocp import CruiseOCP
 from .result import MESSAGES, CruiseResult, CruiseStatus
 
-__all__ = ["assess", "steady_reference", "solution_mean_mach", "energy_change", "seed_energy", "histories_extremes"]
+__all__ = ["assess", "steady_reference", "steady_at", "solution_mean_mach", "energy_change", "seed_energy", "histories_extremes"]
 
 #: closure defect below which a solution counts as closed
 CLOSURE_TOL = 1e-9
@@ -66,11 +66,16 @@ def solution_mean_mach(ocp: CruiseOCP, y_end) -> float:
 
 def steady_reference(ocp: CruiseOCP, case: CruiseCase, mach: float, r_f: float) -> dict:
     """Steady cruise at Mach ``mach``, optimal altitude, same model (over ``r_f`` m with varying mass)."""
-    cfg = ocp.cfg
-    opt = optimal_altitude(mach, cfg, ocp.mass0_kg)
+    return steady_at(ocp.cfg, ocp.mass0_kg, case.mass_varying, mach, r_f)
+
+
+def steady_at(cfg: ModelConfig, mass0_kg: float, mass_varying: bool, mach: float, r_f: float) -> dict:
+    """Steady cruise at Mach ``mach`` and its optimal altitude from mass ``mass0_kg`` (kg): J_ss of
+    Eq. (40), or with varying mass the range-mean fuel per range over ``r_f`` (m)."""
+    opt = optimal_altitude(mach, cfg, mass0_kg)
     d = dict(mach=mach, h_m=opt.h_m, message=opt.message)
-    if case.mass_varying:
-        sc = steady_cruise_mass_varying(opt.h_m, mach, r_f, cfg, ocp.mass0_kg)
+    if mass_varying:
+        sc = steady_cruise_mass_varying(opt.h_m, mach, r_f, cfg, mass0_kg)
         d.update(J_ss_kg_m=sc.fuel_per_range_kg_m if sc.feasible else None, range_m=r_f)
     else:
         d.update(J_ss_kg_m=opt.fuel_per_range_kg_m)

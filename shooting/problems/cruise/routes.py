@@ -24,10 +24,9 @@ from ...errors import InputError
 from ...models.config import ModelConfig
 from ...models.dynamics import air
 from ...models.energy import ke_pe_ratio
-from ...models.steady import optimal_altitude, steady_cruise_mass_varying
 from ..cases import case_config
 from ..averages import range_mean
-from .assess import histories_extremes, seed_energy
+from .assess import histories_extremes, seed_energy, steady_at
 from .cases import CASES, DEFAULT_PHASE, CruiseCase, paper_refs
 from .conditions import damped_bc, damped_ends, integrate_solution, periodic_bc
 from .continuation import continuation_mean_mach
@@ -286,10 +285,7 @@ def route_glide(s: CaseSetup) -> Reached:
         return Reached(final=out)
     hist = g["histories"]
     mach = range_mean(hist["r_m"], hist["mach"])
-    opt = optimal_altitude(mach, cfg, cfg.vehicle.mass0_kg)
-    sc = steady_cruise_mass_varying(opt.h_m, mach, sp["r_f_m"], cfg, cfg.vehicle.mass0_kg)
-    steady = dict(mach=mach, h_m=opt.h_m, J_ss_kg_m=sc.fuel_per_range_kg_m if sc.feasible else None,
-                  range_m=sp["r_f_m"])
+    steady = steady_at(cfg, cfg.vehicle.mass0_kg, True, mach, sp["r_f_m"])
     Jss, Jc = steady["J_ss_kg_m"], g["energy_corrected_J_kg_m"]
     saving = lambda J: None if Jss is None else 100.0 * (1.0 - J / Jss)  # noqa: E731
     out.update(status=CruiseStatus.DEGENERATE_GLIDE, success=True, optimal=True,
