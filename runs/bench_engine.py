@@ -8,7 +8,11 @@ does, its most accurate one).  Times are the best of ``--repeat`` runs,
 interleaved.  Writes ``runs/out/bench_engine.json``.  The problems are the engine's
 test problems, ``tests/engine/engine_problems.py``.
 
-Usage: ``python runs/bench_engine.py [--repeat 7] [--quick]``
+Stiff rows (``--stiff-only`` runs just those): scipy's shock layer (eps 1e-3) and a boundary
+layer (eps 1e-4) at scipy's defaults (tol 1e-3) for both solvers with each ``integrator``, and
+scipy at the loosest tol reaching our error.
+
+Usage: ``python runs/bench_engine.py [--repeat 7] [--quick] [--stiff-only]``
 """
 from __future__ import annotations
 
@@ -185,11 +189,82 @@ def bench_poor_guess(name, make, period, repeat, jac=True, max_iter=50):
     return row
 
 
+def _stiff_problems():
+    """(name, fun, fun_jac, bc, x, y, exact) of the stiff rows (tests/engine/test_stiff.py)."""
+    import test_stiff as st
+    out = []
+    for eps in (1e-3,):
+        fun, jac, exact = st.shock(eps)
+        out.append((f"shock_layer eps={eps:g}", fun, jac, st.shock_bc, np.linspace(-1, 1, 5), exact))
+    fun, jac, exact = st.layer(1e-4)
+    out.append(("boundary_layer eps=1e-4", fun, jac, st.layer_bc, np.linspace(0, 1, 5), exact))
+    return out
+
+
+def bench_stiff(repeat, integrators=("auto", "radau", "dop853")):
+    """Stiff rows: scipy's defaults (tol 1e-3) for both solvers, each of our integrators;
+    and scipy at the loosest tol reaching our error (matched accuracy)."""
+    rows = []
+    for name, fun, jac, bc, x, exact in _stiff_problems():
+        y = np.zeros((2, x.size))
+        xx = np.linspace(x[0], x[-1], 2001)
+        for use_jac in (True, False):
+            fj = jac if use_jac else None
+
+            def err(r):
+                return float(np.abs(r.sol(xx)[0] - exact(xx)).max()) if r.success else float("inf")
+
+            def theirs(tol):
+                f = _Counted(fun)
+                return scipy_solve_bvp(f, bc, x, y, fun_jac=fj, tol=tol, max_nodes=200000), f.n
+            sres, snf = theirs(1e-3)
+            for integ in integrators:
+                def ours():
+                    f = _Counted(fun)
+                    return solve_bvp(f, bc, x, y, fun_jac=fj, integrator=integ), f.n
+                res, nf = ours()
+                e = err(res)
+                matched = next((t for t in SCIPY_TOLS if err(theirs(t)[0]) <= e), None)
+                mres, mnf = theirs(matched) if matched is not None else (None, None)
+                calls = [ours, lambda: theirs(1e-3)] + ([lambda: theirs(matched)] if matched else [])
+                times = _best_time(calls, repeat)
+                row = {"problem": name, "stiff": True, "analytic_jacobians": use_jac, "integrator": integ,
+                       "ours": {"tol": 1e-3, "time_s": times[0], "error": e, "status": int(res.status),
+                                "niter": int(res.niter), "nfev": int(res.nfev), "fun_calls": nf,
+                                "nodes": int(res.x.size), "implicit_segments": int(res.implicit_segments)},
+                       "scipy_default": {"tol": 1e-3, "time_s": times[1], "error": err(sres),
+                                         "status": int(sres.status), "fun_calls": snf, "nodes": int(sres.x.size)},
+                       "scipy_matched": None if mres is None else {
+                           "tol": matched, "time_s": times[2], "error": err(mres), "status": int(mres.status),
+                           "fun_calls": mnf, "nodes": int(mres.x.size)},
+                       "time_ratio_scipy_over_ours_default": times[1] / times[0],
+                       "time_ratio_scipy_over_ours_matched": None if mres is None else times[2] / times[0]}
+                rows.append(row)
+                print(f"{name:26s} jac={'y' if use_jac else 'n'} {integ:6s} ours {times[0] * 1e3:8.1f} ms "
+                      f"err {e:8.1e} m {res.x.size:4d} calls {nf:6d} impl {res.implicit_segments:3d} | scipy "
+                      f"tol 1e-3 {times[1] * 1e3:7.1f} ms err {err(sres):8.1e} m {sres.x.size:4d} calls {snf:5d}"
+                      f" | matched tol {matched} ratio "
+                      f"{'-' if mres is None else f'{times[2] / times[0]:.3f}'} | default ratio "
+                      f"{times[1] / times[0]:.3f}")
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7, help="timing rounds (best of)")
     ap.add_argument("--quick", action="store_true", help="one accuracy level, 3 rounds")
+    ap.add_argument("--stiff-only", action="store_true",
+                    help="only the stiff rows (merged into an existing JSON's other rows)")
     args = ap.parse_args(argv)
+    if args.stiff_only:
+        stiff = bench_stiff(min(args.repeat, 3))
+        old = json.loads(OUT.read_text()) if OUT.exists() else {}
+        old["stiff_rows"] = stiff
+        old.setdefault("environment", {})["stiff_load_average"] = list(os.getloadavg())
+        OUT.parent.mkdir(parents=True, exist_ok=True)
+        OUT.write_text(json.dumps(old, indent=2))
+        print(f"wrote {OUT}")
+        return 0
     rtols = [1e-10] if args.quick else [1e-8, 1e-10]
     repeat = 3 if args.quick else args.repeat
     rows = []
@@ -198,6 +273,7 @@ def main(argv=None):
             rows += bench_problem(name, make, rtols, repeat, jac)
     poor = [bench_poor_guess(name, make, period, min(repeat, 3), jac)
             for name, (make, period) in POOR_GUESSES.items() for jac in (True, False)]
+    stiff = bench_stiff(min(repeat, 3))
     periodic = [r for r in rows if "periodic" in r["problem"] and r["scipy"]["matched_accuracy"]]
     ratios = [r["time_ratio_scipy_over_ours"] for r in periodic]
     summary = {
@@ -211,7 +287,7 @@ def main(argv=None):
                         "machine": platform.machine(), "cpus": os.cpu_count(),
                         "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
                         "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS")},
-        "repeat": repeat, "rows": rows, "poor_guess_rows": poor, "summary": summary,
+        "repeat": repeat, "rows": rows, "poor_guess_rows": poor, "stiff_rows": stiff, "summary": summary,
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(out, indent=2))

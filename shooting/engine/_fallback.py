@@ -90,7 +90,7 @@ def _attempt(method, shf, zf, loose, lopts, opts, record, limiter, root_options,
     """
     before = record.count
     root = root_solve(loose, zf, method, lopts, record, root_options,
-                      admissible=admissible, max_fev=10 * opts.max_iter)
+                      admissible=admissible, max_fev=10 * opts.max_iter, early_stop=True)
     attempt = {"method": method, "status": int(root.status), "niter": int(root.niter),
                "nfev": record.count - before}
     if root.status != Status.CONVERGED:

@@ -1,11 +1,65 @@
-"""Sparse LU of the shooting Jacobian with a condition estimate, least squares when singular."""
+"""LU of the shooting Jacobian with a condition estimate, least squares when singular.
+
+Systems of at most :data:`DENSE_MAX` unknowns are factored dense (LAPACK
+``getrf``, ``gecon``): for the small problems of scipy's interface the sparse
+machinery (CSC conversion, SuperLU, Hager's estimate with its eight triangular
+solves) costs several times the arithmetic.  Larger systems, the cruise
+problems among them, use the sparse LU (SuperLU) unchanged.
+"""
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spl
+from scipy.linalg import lapack
 
-__all__ = ["LinearSolver", "singular_below"]
+__all__ = ["LinearSolver", "DenseLU", "factored", "singular_below", "DENSE_MAX"]
+
+#: largest system (unknowns) factored dense; above it the sparse LU is faster (and dense
+#: LU time grows as N^3: 120 unknowns ~0.7 ms dense against ~3 ms sparse, 300 about even)
+DENSE_MAX = 150
+
+
+class DenseLU:
+    """Dense LU (LAPACK ``getrf``) of a small shooting Jacobian with LAPACK's 1-norm ``rcond``.
+
+    Same interface as :class:`LinearSolver` (``singular``, ``rcond``, ``solve``).
+
+    Parameters
+    ----------
+    J : (N, N) sparse matrix or ndarray
+    rcond_min : float
+        Reciprocal condition number below which ``J`` counts as singular.
+    """
+
+    def __init__(self, J, rcond_min=1e-14):
+        self.J = J
+        self.A = J.toarray() if sp.issparse(J) else np.array(J, dtype=float)
+        self.singular, self.rcond = True, 0.0
+        lu, piv, info = lapack.dgetrf(self.A)
+        self.lu = (lu, piv)
+        if info != 0:  # exactly singular (info > 0) or a bad argument
+            return
+        anorm = float(np.abs(self.A).sum(axis=0).max())
+        if anorm > 0 and np.all(np.isfinite(lu)):
+            rc, info = lapack.dgecon(lu, anorm, norm="1")
+            self.rcond = float(rc) if info == 0 else 0.0
+        self.singular = not (self.rcond > rcond_min)
+
+    def solve(self, rhs):
+        """``J^{-1} rhs`` for ``rhs`` (N,) (the minimum-norm least-squares solution when singular)."""
+        if self.singular:  # as the sparse solver: LSQR, whose iteration limit regularizes
+            return spl.lsqr(self.A, rhs, atol=1e-15, btol=1e-15, iter_lim=10 * self.A.shape[0])[0]
+        x, _info = lapack.dgetrs(self.lu[0], self.lu[1], rhs)
+        return x
+
+
+def factored(J, rcond_min=1e-14):
+    """The factorization of the shooting Jacobian ``J``: :class:`DenseLU` for at most
+    :data:`DENSE_MAX` unknowns, else the sparse :class:`LinearSolver`."""
+    if J.shape[0] <= DENSE_MAX:
+        return DenseLU(J, rcond_min)
+    return LinearSolver(J, rcond_min)
 
 
 class LinearSolver:

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._linear import LinearSolver, singular_below
+from ._linear import LinearSolver, factored, singular_below
 from ._outcome import Outcome, failure_status, is_converged
 from ._result import Status
 from ._trust_region import dogleg_point, updated_radius
@@ -51,7 +51,10 @@ class NewtonOptions:
     ``lam_min``: the smallest damping factor; ``lam_switch``: damping below it
     switches to the trust region; ``theta_reuse``: contraction below which the
     Jacobian is kept (0 disables the reuse); ``residual_growth``: the guard of
-    the monotonicity test; ``placement_*``: node placement for speed.
+    the monotonicity test; ``placement_*``: node placement for speed;
+    ``stall_window``, ``stall_factor``: the trust-region phase has stalled when
+    ``|F|`` is above ``stall_factor`` times its value ``stall_window`` steps
+    earlier (0 disables the test).
     """
 
     tol: float = 1e-8
@@ -69,6 +72,8 @@ class NewtonOptions:
     steps_per_segment: float | None = 1.0
     placement_rtol: float = 1e-6
     placement_safety: float = 0.5
+    stall_window: int = 10
+    stall_factor: float = 0.5
 
 
 def _wnorm(v, w):
@@ -136,10 +141,12 @@ class _Newton:
         self.placed = False  # the placement added nodes to the user's
         self.initial = None  # (Shooting, z) of the user's nodes and guess
         self.z = self.ev = self.lin = None
+        self.lin_of = None  # the evaluation whose Jacobian lin factors
         self.fresh = False
         self.lam_next = 1.0
         self.last_theta = None
         self.radius = None
+        self.tr_norms = []  # |F| at the start of each trust-region step since damping failed
 
     # -- helpers -------------------------------------------------------------
     def evaluate(self, z, jac, trial=False):
@@ -275,11 +282,12 @@ class _Newton:
 
         Returns the :class:`Outcome` that ends the solve, or None to go on.
         """
-        if self.ev.J is not None:
+        if self.ev.J is not None and self.lin_of is not self.ev:
             segs = _long_segments(self.ev, self.opts)
             if segs and self.can_split(len(segs)):
                 return self.split_ill_conditioned(segs)
-            self.lin = LinearSolver(self.ev.J, singular_below(self.sh.rtol))
+            self.lin = factored(self.ev.J, singular_below(self.sh.rtol))
+            self.lin_of = self.ev  # a rejected trust-region step keeps ev: no new factorization
             self.fresh = True
         z, ev, lin = self.z, self.ev, self.lin
         w = 1.0 / (1.0 + np.abs(z))
@@ -348,6 +356,7 @@ class _Newton:
         # damping failed with a fresh Jacobian: switch to the trust-region mode
         self.log("info", f"iteration {self.niter}: damped Newton failed, trust-region steps")
         self.radius = max(opts.lam_switch * ndz, 1e-3) * np.sqrt(self.z.size)
+        self.tr_norms = []
         return None
 
     def line_search(self, dz, w, ndz, nF, lam):
@@ -429,9 +438,15 @@ class _Newton:
     def trust_region_step(self, dz, w, nF):
         """One dogleg step; back to damped Newton once the full Newton step fits the region.
 
-        When the region collapses (radius below ``1e-6 sqrt(N)``): :meth:`insert_nodes`.
+        When the region collapses (radius below ``1e-6 sqrt(N)``): :meth:`insert_nodes`;
+        when it has stalled (:func:`_stalled`): ``NO_PROGRESS`` (the fallback's cue).
         """
         z, ev = self.z, self.ev
+        self.tr_norms.append(nF)
+        if _stalled(self.tr_norms, self.opts.stall_window, self.opts.stall_factor):
+            w_ = self.opts.stall_window
+            return self.out(Status.NO_PROGRESS, f"trust-region steps stalled: residual norm "
+                            f"{self.tr_norms[-1 - w_]:.3e} -> {nF:.3e} in {w_} steps", z, ev)
         zt, evt, self.radius, full = self.dogleg(z, ev, dz, w, self.radius)
         if evt is None:
             if self.radius < 1e-6 * np.sqrt(z.size):
@@ -488,6 +503,12 @@ class _Newton:
             return self.out(Status.NO_PROGRESS, f"residual norm {nF:.3e} after {self.niter} iterations", z, ev)
         self.z = self.split(z, segs, "no progress")
         return self.refresh()
+
+
+def _stalled(norms, window, factor):
+    """Whether the residual norms ``norms`` of the trust-region steps (oldest first) decreased by
+    less than ``factor`` over the last ``window`` steps (a local minimum of ``|F|^2``, or a crawl)."""
+    return bool(window) and len(norms) > window and norms[-1] > factor * norms[-1 - window]
 
 
 def _long_segments(ev, opts):

@@ -67,6 +67,16 @@ class LockstepResult:
         stages ``K`` (13, len(idx), n_err) and the controller's step factor;
         enough to build the dense output later (:func:`dense_from_kept`), the
         telemetry trajectory and a node placement.
+    method : str
+        ``"dop853"`` or ``"radau"`` (:mod:`._implicit`: ``K`` is then the dense coefficients).
+    stiff_steps : (M,) ndarray of int or None
+        With ``stiffness=True``: accepted steps per segment that were stability-limited
+        (:data:`STIFF_H_LAMBDA`).
+    stiff : (M,) bool ndarray or None
+        With ``stiff_abort=True``: the segments stopped as stiff.
+    n_explicit_kept : int or None
+        ``method="mixed"`` (segments of both kinds): ``kept[:n_explicit_kept]`` are
+        DOP853 steps, the rest Radau steps.
     """
 
     z: np.ndarray
@@ -76,6 +86,10 @@ class LockstepResult:
     n_steps: np.ndarray | None = None
     n_stages: int = 0
     kept: list = field(default_factory=list)
+    method: str = "dop853"
+    stiff_steps: np.ndarray | None = None
+    stiff: np.ndarray | None = None
+    n_explicit_kept: int | None = None
 
 
 class DenseSegments:
@@ -129,8 +143,11 @@ def _rms(v):
     return np.sqrt(np.mean(v * v, axis=1))
 
 
-def initial_steps(rhs, z0, k0, n_err, rtol, atol):
-    """Starting normalized step per segment (Hairer's heuristic, vectorized), (M,)."""
+def initial_steps(rhs, z0, k0, n_err, rtol, atol, exponent=1.0 / 8.0):
+    """Starting normalized step per segment (Hairer's heuristic, vectorized), (M,).
+
+    ``exponent``: ``1 / (order + 1)`` of the error estimator (1/8 for DOP853, 1/4 for Radau IIA 5).
+    """
     y0 = z0[:, :n_err]
     f0 = k0[:, :n_err]
     scale = atol + np.abs(y0) * rtol
@@ -142,7 +159,7 @@ def initial_steps(rhs, z0, k0, n_err, rtol, atol):
     f1 = rhs(h0, z1)[:, :n_err]
     d2 = _rms((f1 - f0) / scale) / h0
     dmax = np.maximum(d1, d2)
-    h1 = np.where(dmax <= 1e-15, np.maximum(1e-6, h0 * 1e-3), (0.01 / np.maximum(dmax, 1e-300)) ** (1.0 / 8.0))
+    h1 = np.where(dmax <= 1e-15, np.maximum(1e-6, h0 * 1e-3), (0.01 / np.maximum(dmax, 1e-300)) ** exponent)
     h = np.minimum(np.minimum(100 * h0, h1), 1.0)
     # a state at rest (zero state and slope, unchanged after the trial step): the whole
     # segment; the error control rejects the step if the segment does not stay at rest
@@ -202,7 +219,27 @@ def dense_from_kept(rhs_at, kept, n_err):
     return DenseSegments(seg, tau, h, y0, F)
 
 
-def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps=10000, keep=True):
+#: ``|h lambda|`` above which an accepted DOP853 step counts as stability-limited (the
+#: stability boundary of DOP853 on the negative real axis is about 6; Hairer's code tests 6.1)
+STIFF_H_LAMBDA = 3.0
+#: accepted stability-limited steps in one segment after which ``stiff_abort`` stops the integration
+STIFF_STEPS = 24
+
+
+def _h_lambda(h, K, z_new, z_stage, n_err):
+    """Hairer's estimate of ``|h lambda|`` per segment from the two stages at ``tau + h``, (M,).
+
+    ``h |f(y_new) - f(y_12)| / |y_new - y_12|`` (state components), both stage points at the
+    end of the step: a Rayleigh quotient of the Jacobian along their difference.
+    """
+    num = np.sum((K[_NS, :, :n_err] - K[_NS - 1, :, :n_err]) ** 2, axis=1)
+    den = np.sum((z_new[:, :n_err] - z_stage[:, :n_err]) ** 2, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(den > 0, h * np.sqrt(num / np.where(den > 0, den, 1.0)), 0.0)
+
+
+def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps=10000, keep=True,
+                       stiffness=False, stiff_abort=False):
     """Integrate ``dZ/dtau = rhs(tau, Z, idx)`` from ``tau = 0`` to 1 for all segments together.
 
     Only the segments still running are evaluated: a segment that has reached ``tau = 1``
@@ -226,6 +263,14 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
         Maximum number of lockstep steps (accepted or rejected).
     keep : bool
         Keep the accepted steps' state stages (dense output, trajectories).
+    stiffness : bool
+        Count each segment's accepted steps with ``|h lambda| > STIFF_H_LAMBDA``
+        (:func:`_h_lambda`) into ``LockstepResult.stiff_steps``; the integration
+        itself (its numbers) is the same.
+    stiff_abort : bool
+        With ``stiffness``: a segment that reaches ``STIFF_STEPS`` such steps stops
+        (its entry of ``LockstepResult.stiff`` is True, its ``z`` and kept steps are
+        meaningless; the caller integrates it with an implicit method); the others go on.
 
     Returns
     -------
@@ -250,6 +295,7 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
     n_acc = np.zeros(M, int)
     kept = []
     res = LockstepResult(z)
+    stiff = np.zeros(M, int) if stiffness else None
     for _ in range(max_steps):
         act = np.flatnonzero(~done)
         na = act.size
@@ -262,7 +308,8 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
         K2 = K.reshape(_NS + 1, na * N)  # flat view: stage combinations are one gemv each
         K[0] = k_first[act]
         for s in range(1, _NS):
-            K[s] = rhs(ta + _C[s] * h, za + np.dot(_A[s, :s], K2[:s]).reshape(na, N) * hc, act)
+            z_stage = za + np.dot(_A[s, :s], K2[:s]).reshape(na, N) * hc
+            K[s] = rhs(ta + _C[s] * h, z_stage, act)
         z_new = za + np.dot(_B, K2[:_NS]).reshape(na, N) * hc
         K[_NS] = rhs(ta + h, z_new, act)
         n_stages += _NS
@@ -284,10 +331,14 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
         fa = first[act]
         first[act] = np.where(accept & np.isnan(fa), np.maximum(h, np.minimum(h * factor, 1.0)), fa)
         n_acc[act] += accept
+        if stiffness:
+            stiff[act] += accept & (_h_lambda(h, K, z_new, z_stage, n_err) > STIFF_H_LAMBDA)
         tau[act] = np.where(accept, np.where(last, 1.0, ta + h), ta)
         z[act] = np.where(accept[:, None], z_new, za)
         k_first[act] = np.where(accept[:, None], K[_NS], K[0])
         fin = accept & last
+        if stiff_abort:
+            fin = fin | (stiff[act] >= STIFF_STEPS)
         done[act] = fin
         if np.all(done):
             break
@@ -305,4 +356,7 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
     res.n_steps = n_acc
     res.n_stages = n_stages
     res.kept = kept
+    res.stiff_steps = stiff
+    if stiff_abort:
+        res.stiff = stiff >= STIFF_STEPS
     return res

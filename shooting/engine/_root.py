@@ -39,15 +39,27 @@ def status_of(method, res):
     return SCIPY_STATUS[method].get(res.get("status"), Status.NO_PROGRESS)
 
 
+class _Converged(Exception):
+    """Raised inside scipy's iteration by an evaluation that meets the convergence test
+    (``early_stop``): MINPACK would go on to its own ``xtol``."""
+
+    def __init__(self, ev):
+        super().__init__("converged")
+        self.ev = ev
+
+
 class _Residual:
     """``F(z)`` and ``J(z)`` for scipy, evaluated once per point and recorded.
 
     ``admissible(z) -> bool`` (optional): points where it is False are not
     evaluated, they get a huge residual (and the last good Jacobian).
+    ``early_stop`` (optional): ``(tol, bc_tol)``; the first evaluation that meets
+    :func:`is_converged` with them ends scipy's iteration (:class:`_Converged`).
     """
 
-    def __init__(self, sh, record, admissible):
+    def __init__(self, sh, record, admissible, early_stop=None):
         self.sh, self.record, self.admissible = sh, record, admissible
+        self.early_stop = early_stop
         self.ev = self.good = self.ev0 = None
         self.N, self.big = 0, None
 
@@ -59,6 +71,9 @@ class _Residual:
         self.ev = ev
         if ev.ok:
             self.good = ev
+            if self.early_stop is not None and self.ev0 is not None and \
+                    is_converged(self.sh, ev, *self.early_stop):
+                raise _Converged(ev)
         return ev
 
     def start(self, z0):
@@ -105,7 +120,7 @@ def _call_root(method, r, z0, ev0, opts, root_options, max_fev):
     return so.root(r.fun, z0, method=method, options=options)
 
 
-def root_solve(sh, z0, method, opts, record, root_options, admissible=None, max_fev=None):
+def root_solve(sh, z0, method, opts, record, root_options, admissible=None, max_fev=None, early_stop=False):
     """Solve with ``scipy.optimize.root``; every residual/Jacobian call is recorded.
 
     Parameters
@@ -125,17 +140,25 @@ def root_solve(sh, z0, method, opts, record, root_options, admissible=None, max_
         they get a huge residual (the fallback keeps switching points ordered this way).
     max_fev : int, optional
         Budget of hybr/lm residual evaluations (default ``20 max_iter``).
+    early_stop : bool
+        Stop at the first evaluation that meets the convergence test (``opts.tol``,
+        ``opts.bc_tol``) instead of scipy's own ``xtol`` (the fallback, which polishes
+        the point by Newton anyway).
 
     Returns
     -------
     Outcome
     """
-    r = _Residual(sh, record, admissible)
+    r = _Residual(sh, record, admissible, (opts.tol, opts.bc_tol) if early_stop else None)
     ev0 = r.start(z0)
     if not ev0.ok:
         st, det = failure_status(ev0)
         return Outcome(st, "at the initial guess: " + det, z0, ev0, sh, 0)
-    res = _call_root(method, r, z0, ev0, opts, root_options, max_fev)
+    before = record.count
+    try:
+        res = _call_root(method, r, z0, ev0, opts, root_options, max_fev)
+    except _Converged as stop:
+        return Outcome(Status.CONVERGED, "", stop.ev.z, stop.ev, sh, record.count - before)
     z = np.asarray(res.x, float)
     ev = r.get(z, False)
     niter = int(getattr(res, "nit", 0) or res.get("nfev", 0) or 0)

@@ -29,11 +29,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from . import _pins, _rk
+from . import _implicit, _pins, _rk
+from ._integrators import INTEGRATORS, IntegratorChoice, auto_flow
 from ._model import UserFunctionError
 
 __all__ = ["Geometry", "Shooting", "Evaluation"]
-
 
 class Geometry:
     """Node positions as functions of the switching parameters.
@@ -150,6 +150,8 @@ class Evaluation:
     n_steps: np.ndarray | None = None
     kept: list | None = None  # the integrator's accepted steps (state stages)
     x: np.ndarray | None = None  # node positions
+    integrator: str = "dop853"  # the method of ``kept``: "dop853", "radau" or "mixed"
+    n_explicit_kept: int | None = None  # "mixed": kept[:n_explicit_kept] are DOP853 steps
 
     @property
     def ok(self):
@@ -172,9 +174,13 @@ class Shooting:
         Integrator tolerances.
     max_steps : int
         Lockstep step limit per integration.
+    integrator : str or IntegratorChoice
+        ``"dop853"`` (default), ``"radau"`` or ``"auto"`` (:class:`IntegratorChoice`);
+        a choice object is shared, not copied.
     """
 
-    def __init__(self, model, bc, geom, n, k, rtol, atol, max_steps=10000):
+    def __init__(self, model, bc, geom, n, k, rtol, atol, max_steps=10000, integrator="dop853"):
+        self.choice = integrator if isinstance(integrator, IntegratorChoice) else IntegratorChoice(integrator)
         self.model, self.bc, self.geom = model, bc, geom
         self.n, self.k = n, k
         self.rtol, self.atol, self.max_steps = rtol, atol, max_steps
@@ -197,7 +203,8 @@ class Shooting:
         return z[: n * m].reshape(m, n).T, z[n * m:]
 
     def with_geometry(self, geom):
-        new = Shooting(self.model, self.bc, geom, self.n, self.k, self.rtol, self.atol, self.max_steps)
+        new = Shooting(self.model, self.bc, geom, self.n, self.k, self.rtol, self.atol, self.max_steps,
+                       integrator=self.choice)
         new.start_projection = self.start_projection
         new.pin_boundary = self.pin_boundary
         if self.pins is not None and geom.m == self.m:
@@ -237,8 +244,29 @@ class Shooting:
             return out
         return rhs
 
+    def _implicit_parts(self, a, h, p, arc):
+        """``fun(tau, Y, idx)`` and ``fun_jac(tau, Y, idx)`` in normalized time for :mod:`._implicit`."""
+        model = self.model
+
+        def fun(tau, Y, idx):
+            return model.f(a[idx] + tau * h[idx], Y.T, p, arc[idx]).T * h[idx][:, None]
+
+        def fun_jac(tau, Y, idx):
+            hi = h[idx]
+            f, J, Jp = model.f_jac(a[idx] + tau * hi, Y.T, p, arc[idx])
+            return f.T * hi[:, None], J * hi[:, None, None], Jp * hi[:, None, None]
+        return fun, fun_jac
+
+    @property
+    def integrator(self):
+        """The integrator in use: ``"dop853"``, ``"radau"`` or ``"auto"`` (not switched yet)."""
+        return self.choice.name
+
     def flow(self, y0, x0, x1, p, arc, sens=False, warm=None):
-        """Integrate segments from ``x0`` to ``x1`` (arrays (M,)) from states ``y0`` (M, n)."""
+        """Integrate segments from ``x0`` to ``x1`` (arrays (M,)) from states ``y0`` (M, n).
+
+        Returns a :class:`~._rk.LockstepResult` (``method`` says which integrator made it).
+        """
         n, k = self.n, self.k
         M = y0.shape[0]
         h = x1 - x0
@@ -255,10 +283,19 @@ class Shooting:
             Z0 = np.concatenate([y0, S0.reshape(M, -1)], axis=1)
         else:
             Z0 = np.array(y0, float)
-        rhs = self._rhs(x0, h, p, arc, sens)
-        return _rk.integrate_lockstep(rhs, Z0, n, rtol=self.rtol, atol=self.atol, first_step=warm,
-                                      max_steps=self.max_steps if self.step_cap is None
-                                      else min(self.max_steps, self.step_cap))
+        max_steps = self.max_steps if self.step_cap is None else min(self.max_steps, self.step_cap)
+        name = self.choice.name
+        if name == "dop853":
+            return _rk.integrate_lockstep(self._rhs(x0, h, p, arc, sens), Z0, n, rtol=self.rtol,
+                                          atol=self.atol, first_step=warm, max_steps=max_steps)
+        if name == "radau":
+            return self._radau(Z0, x0, h, p, arc, sens, warm, max_steps)
+        return auto_flow(self, Z0, x0, x1, h, p, arc, sens, warm, max_steps)
+
+    def _radau(self, Z0, x0, h, p, arc, sens, warm, max_steps):
+        fun, fun_jac = self._implicit_parts(x0, h, p, arc)
+        return _implicit.integrate_radau(fun, fun_jac, Z0, self.n, rtol=self.rtol, atol=self.atol, sens=sens,
+                                         first_step=warm, max_steps=max_steps)
 
     def evaluate(self, z, jac=False):
         """Residual (and Jacobian) at ``z``; never raises for failures of ``fun``/``bc``."""
@@ -287,7 +324,8 @@ class Shooting:
             ev.failed_segment = res.failed_segment
             return
         self.warm = res.first_step
-        ev.n_steps, ev.kept = res.n_steps, res.kept
+        ev.n_steps, ev.kept, ev.integrator = res.n_steps, res.kept, res.method
+        ev.n_explicit_kept = res.n_explicit_kept
         phi = res.z[:, :n]
         ev.phi = phi
         ev.cont = phi - Y[:, 1:].T
@@ -369,7 +407,13 @@ class Shooting:
 
         def rhs_at(seg, tau, y):
             return self.model.f(a[seg] + tau * h[seg], y.T, p, arc[seg]).T * h[seg][:, None]
+        if ev.integrator == "radau":
+            return _implicit.radau_dense_from_kept(ev.kept)
         with np.errstate(all="ignore"):
+            if ev.integrator == "mixed":
+                ne = ev.n_explicit_kept or 0
+                explicit = _rk.dense_from_kept(rhs_at, ev.kept[:ne], self.n) if ne else None
+                return _implicit.MixedDense(explicit, _implicit.radau_dense_from_kept(ev.kept[ne:]))
             return _rk.dense_from_kept(rhs_at, ev.kept, self.n)
 
     def trajectory(self, ev):
@@ -446,7 +490,7 @@ class Shooting:
         ``ev``; new node states come from the dense output, so the guess is not
         changed.  ``rtol_target``: a (tighter) tolerance the nodes are meant for;
         the step density is scaled by ``(rtol / rtol_target)^(1/8)``, the
-        step-size law of the order-7 error estimator.  Returns (new Shooting,
+        step-size law of the order-7 error estimator (``1/4`` for Radau).  Returns (new Shooting,
         new z), or None when no segment needs a node.
         """
         kept = ev.kept
@@ -454,7 +498,8 @@ class Shooting:
         tau = np.concatenate([k[1] for k in kept])
         dtau = np.concatenate([k[2] for k in kept])
         factor = np.concatenate([k[6] for k in kept])
-        scale = 1.0 if rtol_target is None else (self.rtol / rtol_target) ** 0.125
+        law = -_implicit.ORDER_EXP if ev.integrator == "radau" else 0.125
+        scale = 1.0 if rtol_target is None else (self.rtol / rtol_target) ** law
         dens = scale / (safety * steps_per_segment * np.clip(factor, 0.2, 10.0))  # pieces per step
         order = np.lexsort((tau, seg))
         seg, tau, dtau, dens = seg[order], tau[order], dtau[order], dens[order]

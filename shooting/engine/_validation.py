@@ -11,6 +11,7 @@ import numpy as np
 
 from ..errors import InputError
 from ._model import UserFunctionError, check_fun_output
+from ._integrators import INTEGRATORS
 
 __all__ = ["Settings", "check_inputs", "check_options", "check_switches", "check_first_calls",
            "check_state_names", "positive"]
@@ -120,6 +121,7 @@ class Settings:
     derived_rtol: bool = False  # rtol and atol derived from tol (they may be tightened)
     derived_newton_tol: bool = False  # the Newton tolerance follows rtol
     derived_bc_tol: bool = False  # bc_tol follows the Newton tolerance
+    integrator: str = "auto"  # "auto", "dop853" or "radau" (_shooting.INTEGRATORS)
 
 
 def _integer(name, v, lo):
@@ -130,13 +132,14 @@ def _integer(name, v, lo):
 
 def check_options(*, method, root_methods, tol, bc_tol, rtol, atol, max_growth, max_iter, max_steps,
                   max_nodes, fallback, verbose, refine, steps_per_segment, reuse_jacobian, root_options,
-                  fallback_methods, newton_tol="tol"):
+                  fallback_methods, newton_tol="tol", integrator="auto"):
     """The options of ``solve_bvp`` checked and normalized into :class:`Settings`.
 
     ``root_methods``: the accepted methods besides ``"newton"``;
     ``fallback_methods(fallback) -> tuple``: the parser of the ``fallback`` option.
     ``newton_tol``: the tolerance of the Newton stopping test; ``"tol"`` means
     ``tol`` itself (no residual check), None the integrator's ``rtol``.
+    ``integrator``: one of :data:`~._shooting.INTEGRATORS`.
     """
     tol = positive("tol", tol)
     derived = dict(derived_rtol=rtol is None and atol is None, derived_newton_tol=newton_tol is None,
@@ -162,11 +165,13 @@ def check_options(*, method, root_methods, tol, bc_tol, rtol, atol, max_growth, 
         raise InputError("verbose", f"got {verbose!r}", "0, 1, 2")
     if steps_per_segment is not None:
         steps_per_segment = positive("steps_per_segment", steps_per_segment)
+    if not (isinstance(integrator, str) and integrator in INTEGRATORS):
+        raise InputError("integrator", f"unknown integrator {integrator!r}", ", ".join(INTEGRATORS))
     return Settings(method=method, tol=tol, bc_tol=bc_tol, rtol=rtol, atol=atol, max_growth=max_growth,
                     max_iter=max_iter, max_steps=max_steps, max_nodes=max_nodes, fallback=methods,
                     verbose=verbose, refine=bool(refine), steps_per_segment=steps_per_segment,
                     reuse_jacobian=bool(reuse_jacobian), root_options=root_options, rms_tol=rms_tol,
-                    **derived)
+                    integrator=integrator, **derived)
 
 
 def check_state_names(state_names, n):

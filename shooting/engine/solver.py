@@ -37,7 +37,7 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
               max_steps=10000, switches=None, refine=True, max_growth=1e4, steps_per_segment=None,
               reuse_jacobian=True, root_options=None, fallback=True,
               sinks=None, telemetry=None, trajectory=False, state_names=None, x_name="x", name=None,
-              problem_info=None, model=None):
+              problem_info=None, model=None, integrator="auto"):
     """Solve a two-point boundary-value problem by multiple shooting.
 
     Finds ``y(x)`` and parameters ``p`` with ``dy/dx = f(x, y, p)`` on
@@ -114,6 +114,15 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
         Maximum Newton iterations (``"newton"``) or the iteration budget of root.
     max_steps : int
         Maximum lockstep integrator steps per residual evaluation.
+    integrator : {"auto", "dop853", "radau"}
+        The segment integrator.  ``"dop853"``: the explicit order-8 pair of
+        Dormand and Prince (non-stiff problems).  ``"radau"``: Radau IIA of order 5
+        (L-stable, for stiff problems; its transition matrices are under error
+        control too).  ``"auto"`` (default): DOP853, and a segment on which it
+        takes ``_rk.STIFF_STEPS`` stability-limited steps (Hairer's estimate
+        ``|h lambda| > 3``) is integrated by Radau for the rest of the solve; a
+        problem without such steps stays on DOP853 exactly.  ``result.integrator``
+        and ``result.implicit_segments`` say what ran.
     switches : sequence of int, optional
         Multi-arc problems: the indices into ``p`` of the interior switching
         points (strictly increasing inside ``(x[0], x[-1])``).  The interval is
@@ -182,7 +191,7 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
         max_growth=max_growth, max_iter=max_iter, max_steps=max_steps, max_nodes=max_nodes,
         fallback=fallback, verbose=verbose, refine=refine, steps_per_segment=steps_per_segment,
         reuse_jacobian=reuse_jacobian, root_options=root_options, fallback_methods=fallback_methods,
-        newton_tol=newton_tol)
+        newton_tol=newton_tol, integrator=integrator)
     check_state_names(tel.state_names, y.shape[0])
     sh, y, p = _shooting_system(fun, bc, fun_jac, bc_jac, x, y, p, switches, settings)
     sh.start_projection = prob.projection
@@ -280,7 +289,8 @@ def _shooting_system(fun, bc, fun_jac, bc_jac, x, y, p, switches, settings):
     umodel = UserModel(fun, fun_jac, n, k, multiarc=switches is not None, p_free=p_free)
     bcs = BoundaryConditions(bc, bc_jac, n, k, n_switch=ns if switches is not None else None)
     check_first_calls(umodel, bcs, geom, y, p, n, k, ns)
-    sh = Shooting(umodel, bcs, geom, n, k, settings.rtol, settings.atol, max_steps=settings.max_steps)
+    sh = Shooting(umodel, bcs, geom, n, k, settings.rtol, settings.atol, max_steps=settings.max_steps,
+                  integrator=settings.integrator)
     sh.pin_boundary = settings.rms_tol is not None
     return sh, y, p
 
@@ -430,6 +440,15 @@ def _node_interpolant(x, Y, yp):
     return NodeInterpolant(x, Y, np.gradient(Y, x, axis=1))
 
 
+def _implicit_segments(ev, n_segments):
+    """Segments of the final evaluation integrated by Radau IIA (0 for DOP853 or no evaluation)."""
+    if ev is None or not ev.kept or ev.integrator == "dop853":
+        return 0
+    if ev.integrator == "radau":
+        return n_segments
+    return int(np.unique(np.concatenate([k[0] for k in ev.kept[ev.n_explicit_kept or 0:]])).size)
+
+
 def _result_of(out, record, model):
     """The :class:`BVPResult` of an Outcome: dense output, ``fun`` at the nodes, final norms."""
     sh, z, ev = out.sh, out.z, out.ev
@@ -457,6 +476,8 @@ def _result_of(out, record, model):
         max_bc_residual=float(np.abs(ev.bcres).max()) if ev.bcres is not None and ev.bcres.size else
         (0.0 if ev.bcres is not None else float("nan")),
     )
+    res.integrator = sh.integrator
+    res.implicit_segments = _implicit_segments(ev, sh.m - 1)
     if sh.geom.n_switch:
         res.switch_points = p[sh.geom.switches].copy()
         res.ys = Y[:, sh.geom.switch_nodes].copy()

@@ -1,0 +1,144 @@
+"""Stiff problems: the lockstep Radau IIA integrator and ``integrator="auto"``."""
+import numpy as np
+import pytest
+from scipy.special import erf
+
+from shooting.engine import _implicit, solve_bvp
+from shooting.errors import InputError
+
+
+def shock(eps):
+    """scipy's shock layer ``eps y'' + x y' = -eps pi^2 cos(pi x) - pi x sin(pi x)``, exact solution."""
+    def fun(x, y):
+        return np.vstack((y[1], -(x * y[1] + eps * np.pi ** 2 * np.cos(np.pi * x)
+                                  + np.pi * x * np.sin(np.pi * x)) / eps))
+
+    def jac(x, y):
+        J = np.zeros((2, 2, x.size))
+        J[0, 1] = 1.0
+        J[1, 1] = -x / eps
+        return J
+
+    def exact(x):
+        k = np.sqrt(2 * eps)
+        return np.cos(np.pi * x) + erf(x / k) / erf(1 / k)
+    return fun, jac, exact
+
+
+def shock_bc(ya, yb):
+    return np.array([ya[0] + 2, yb[0]])
+
+
+def layer(eps):
+    """``eps y'' = y``, ``y(0) = 1``, ``y(1) = 0``: a boundary layer of width sqrt(eps) at x = 0."""
+    def fun(x, y):
+        return np.vstack([y[1], y[0] / eps])
+
+    def jac(x, y):
+        J = np.zeros((2, 2, x.size))
+        J[0, 1] = 1.0
+        J[1, 0] = 1.0 / eps
+        return J
+
+    k = 1.0 / np.sqrt(eps)
+
+    def exact(x):
+        return np.exp(-k * x) * (1 - np.exp(-2 * k * (1 - x))) / (1 - np.exp(-2 * k))
+    return fun, jac, exact
+
+
+def layer_bc(ya, yb):
+    return np.array([ya[0] - 1.0, yb[0]])
+
+
+def test_shock_layer_auto_switches_and_matches_the_exact_solution():
+    fun, jac, exact = shock(1e-3)
+    x = np.linspace(-1, 1, 5)
+    res = solve_bvp(fun, shock_bc, x, np.zeros((2, 5)), fun_jac=jac, integrator="auto")
+    assert res.success
+    assert res.integrator == "auto" and res.implicit_segments > 0
+    xt = np.linspace(-1, 1, 801)
+    assert np.abs(res.sol(xt)[0] - exact(xt)).max() < 1e-5
+    assert np.all(res.rms_residuals <= 1e-3)
+
+
+@pytest.mark.parametrize("with_jac", [True])  # without: the boundary layer below (seconds here)
+def test_shock_layer_radau(with_jac):
+    fun, jac, exact = shock(1e-2)
+    x = np.linspace(-1, 1, 5)
+    res = solve_bvp(fun, shock_bc, x, np.zeros((2, 5)), fun_jac=jac if with_jac else None,
+                    integrator="radau")
+    assert res.success
+    xt = np.linspace(-1, 1, 801)
+    assert np.abs(res.sol(xt)[0] - exact(xt)).max() < 1e-5
+
+
+@pytest.mark.parametrize("integrator", ["radau", "auto"])
+@pytest.mark.parametrize("with_jac", [True, False])
+def test_boundary_layer(integrator, with_jac):
+    fun, jac, exact = layer(1e-4)
+    x = np.linspace(0, 1, 5)
+    res = solve_bvp(fun, layer_bc, x, np.zeros((2, 5)), fun_jac=jac if with_jac else None,
+                    integrator=integrator)
+    assert res.success
+    xt = np.linspace(0, 1, 801)
+    assert np.abs(res.sol(xt)[0] - exact(xt)).max() < 1e-5
+    # sol(x, 1) is the derivative of the dense output: it agrees with fun on the solution
+    d = res.sol(xt, 1)
+    f = fun(xt, res.sol(xt))
+    assert np.all(np.abs(d - f) <= 2e-2 * (1 + np.abs(f)))
+    np.testing.assert_allclose(res.sol(res.x, 1), res.yp, rtol=1e-10, atol=1e-10)
+
+
+def _normalized(eps, a, h):
+    fun, jac, _ = shock(eps)
+
+    def f(tau, Y, idx):
+        return fun(a[idx] + tau * h[idx], Y.T).T * h[idx][:, None]
+
+    def fj(tau, Y, idx):
+        xq = a[idx] + tau * h[idx]
+        return (fun(xq, Y.T).T * h[idx][:, None], np.moveaxis(jac(xq, Y.T), 2, 0) * h[idx][:, None, None],
+                np.zeros((idx.size, 2, 0)))
+    return f, fj
+
+
+def test_radau_sensitivity_is_the_derivative_of_the_flow():
+    a, h = np.array([0.0, 0.5, -0.1]), np.array([0.1, 0.2, 0.1])  # layer, stiff, growing
+    f, fj = _normalized(1e-3, a, h)
+    y0 = np.array([[0.3, 2.0], [0.1, -1.0], [0.5, 3.0]])
+    z0 = np.hstack([y0, np.tile(np.eye(2).ravel(), (3, 1))])
+    opts = dict(rtol=1e-8, atol=1e-10)
+    res = _implicit.integrate_radau(f, fj, z0, 2, sens=True, **opts)
+    assert res.failure == 0 and res.method == "radau"
+    Phi = res.z[:, 2:].reshape(3, 2, 2)
+    d = 1e-5
+    for j in range(2):
+        yp, ym = y0.copy(), y0.copy()
+        yp[:, j] += d
+        ym[:, j] -= d
+        fd = (_implicit.integrate_radau(f, fj, yp, 2, **opts).z - _implicit.integrate_radau(f, fj, ym, 2, **opts).z)
+        np.testing.assert_allclose(Phi[:, :, j], fd / (2 * d), rtol=1e-5, atol=1e-6)
+    assert abs(Phi[2, 1, 1] - np.exp((0.1 ** 2) / 2e-3)) < 1e-4 * np.exp(5.0)  # y' ~ exp(-x^2 / 2 eps)
+
+
+def test_auto_leaves_a_non_stiff_problem_on_dop853_bit_for_bit():
+    def fun(x, y, p):
+        return np.vstack([y[1], -p[0] ** 2 * y[0]])
+
+    def bc(ya, yb, p):
+        return np.array([ya[0], yb[0], ya[1] - p[0]])
+    x = np.linspace(0, 1, 5)
+    y = np.vstack([np.sin(3 * x), 3 * np.cos(3 * x)])
+    ra = solve_bvp(fun, bc, x, y, p=[3.0], integrator="auto")
+    rd = solve_bvp(fun, bc, x, y, p=[3.0], integrator="dop853")
+    assert ra.implicit_segments == 0
+    assert np.array_equal(ra.p, rd.p) and np.array_equal(ra.y, rd.y) and ra.nfun == rd.nfun
+
+
+def test_unknown_integrator_is_an_input_error():
+    fun, jac, _ = layer(1e-2)
+    with pytest.raises(InputError) as info:
+        solve_bvp(fun, layer_bc, np.linspace(0, 1, 3), np.zeros((2, 3)), integrator="bogus")
+    text = str(info.value)
+    assert "integrator" in text and "bogus" in text and "dop853" in text and "radau" in text
