@@ -136,6 +136,12 @@ class BVPResult(OptimizeResult):
         (5-point Lobatto quadrature, normalized by the interval length).
     switch_points : (n_switch,) ndarray
         Multi-arc problems: the switching points.
+    integrator : str
+        The ``integrator`` asked for (``"auto"``, ``"dop853"`` or ``"radau"``).
+    implicit_segments : int
+        How many segments of the last residual evaluation Radau IIA integrated (all
+        of them for ``"radau"``, 0 for ``"dop853"``; for ``"auto"`` those switched
+        after their stiff steps).
     """
 
 
