@@ -4,8 +4,8 @@
 (:mod:`.cluster`; one process per core by default): the chain of default routes P1 -> P2 -> P3 ->
 P4 is sequential, everything else depends only on the solution it starts from and runs beside
 it: the damped glide, the arc structure discovered from each seed, and per converged case its
-finish (the re-solve under the 1976 standard, the comparison with the parameterized optimum) and
-its free-r_f variant.  :func:`solve_all` and :func:`solve_extras` are its two halves;
+finish (the Floquet multipliers, the re-solve under the 1976 standard, the comparison with the
+parameterized optimum) and its free-r_f variant.  :func:`solve_all` and :func:`solve_extras` are its two halves;
 :func:`format_report` and :func:`format_extras` are the Markdown of the ``exact`` stage of
 ``shooting reproduce``; :func:`format_result` is the table ``shooting solve`` prints for one case.
 """
@@ -148,20 +148,20 @@ def _sink_of(log_context, name):
 
 def task_case(name, cfg, prev, log_context, progress, method="newton"):
     """One case along its default route (from ``prev``, the solution of the case it continues
-    from, None: solved on the way), logged as ``solve-<name>``; Floquet multipliers, no re-solve,
-    no comparison (those are :func:`task_finish`)."""
+    from, None: solved on the way), logged as ``solve-<name>``; no Floquet multipliers, no
+    re-solve, no comparison (those are :func:`task_finish`, off the chain's critical path)."""
     log = _logger(progress)
     if log:
         log(f"[exact] {name} ...")
     sols = {} if prev is None or not prev.get("success") else {prev["case"]: prev}
     with _sink_of(log_context, f"solve-{name}") as sink:
         return solve_case(name, cfg, sinks=sink, solution_cache=sols, both_atmospheres=False, log=log,
-                          method=method)
+                          method=method, floquet=False)
 
 
 def task_finish(res, cfg, log_context, progress, method="newton"):
-    """A converged case finished: the re-solve under the 1976 standard (logged as
-    ``solve-<name>-us1976``) and the comparison with the parameterized optimum."""
+    """A converged case finished: its Floquet multipliers, the re-solve under the 1976 standard
+    (logged as ``solve-<name>-us1976``) and the comparison with the parameterized optimum."""
     if not res.get("success") or "ocp" not in res:
         return res
     log = _logger(progress)
@@ -169,7 +169,7 @@ def task_finish(res, cfg, log_context, progress, method="newton"):
         log(f"[exact] {res['case']} (US 1976 re-solve, comparison) ...")
     with _sink_of(log_context, f"solve-{res['case']}-us1976") as sink:
         return finish_case(res, cfg, SolveOptions(method=method), sinks=sink, both_atmospheres=True, compare=True,
-                           floquet=False, log=log)
+                           floquet=True, log=log)
 
 
 def task_relaxed(name, cfg, log_context, progress, method="newton"):

@@ -15,7 +15,7 @@ import numpy as np
 
 from ...engine import continuation
 from .conditions import periodic_bc
-from .ocp import R_REF_M, CruiseOCP
+from .ocp import R_REF_M, CruiseOCP, arc_nodes
 from .relaxed import probe_structure
 from .result import CruiseResult
 from .shoot import J_of, engine_solve, resampled_guess, strip_switch_nodes
@@ -29,6 +29,11 @@ STEP_MAX_ITER = 15
 RANGE_BOUNDS = (0.4, 2.5)
 #: a huge budget of solves: the cruise paths end by their step bounds
 _MAX_SOLVES = 10 ** 6
+#: the guess of a mean-Mach step: "secant" (:func:`secant_guess` from the last two converged
+#: steps) or "none" (the last converged solution, resampled)
+MEAN_MACH_PREDICTOR = "secant"
+#: nodes per arc of a continuation step's guess (as :func:`~.shoot.resampled_guess`)
+_PER_ARC = 12
 
 
 class _Path:
@@ -51,25 +56,64 @@ def _guess(seed, ns: int):
     return (*resampled_guess(seed.result, ns), np.asarray(seed.result.p, float))
 
 
+def _in_arcs(res, ns: int, frac_nodes, switches):
+    """States of an engine result ``res`` at the nodes ``frac_nodes`` (m,) placed between the
+    switching points ``switches`` (ns,), mapped arc by arc onto the result's own arcs (the same
+    fraction of the same arc), (n, m)."""
+    new = np.concatenate([[0.0], switches, [1.0]])
+    own = np.concatenate([[0.0], np.asarray(res.p[:ns], float), [1.0]])
+    arc = np.clip(np.searchsorted(new, frac_nodes, side="right") - 1, 0, ns)
+    theta = (frac_nodes - new[arc]) / (new[arc + 1] - new[arc])
+    return np.asarray(res.sol(own[arc] + theta * (own[arc + 1] - own[arc])), float)
+
+
+def secant_guess(prev, last, r: float, ns: int, per_arc: int = _PER_ARC):
+    """The secant prediction ``last + r (last - prev)`` of a continuation step from the last two
+    converged engine results (``r``: the step ratio).  Switching points and parameters are
+    extrapolated; the states at the same fraction of the same arc, so that a moving switching
+    point does not mix the arcs.
+
+    Returns nodes (m,), node states (n, m), parameters (k,).
+    """
+    p_last, p_prev = np.asarray(last.p, float), np.asarray(prev.p, float)
+    p = p_last + r * (p_last - p_prev)
+    sw = p[:ns]
+    if ns and (np.any(np.diff(sw) <= 0) or sw[0] <= 0 or sw[-1] >= 1):  # the arcs would not fit: no prediction
+        return (*resampled_guess(last, ns, per_arc), p_last)
+    x = arc_nodes(sw, per_arc)
+    y_last, y_prev = _in_arcs(last, ns, x, sw), _in_arcs(prev, ns, x, sw)
+    return x, y_last + r * (y_last - y_prev), p
+
+
 def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, tol: float, max_iter: int,
                            step: float = 0.2, min_step: float = 0.005, verbose: int = 0, log=None,
-                           method: str = "newton"):
+                           method: str = "newton", predictor: str | None = None):
     """Solve at mean Mach ``ocp.mean_mach`` from nodes ``x`` (m,), states ``y`` (n, m) and
     parameters ``p`` (k,), then step it to ``target`` (steps x1.5 after a solve in <= 5
-    iterations, halved after a failure, down to ``min_step``); ``method``: the engine's root solver.
+    iterations, halved after a failure, down to ``min_step``); ``method``: the engine's root solver;
+    ``predictor`` (default :data:`MEAN_MACH_PREDICTOR`): "secant" seeds a step with the linear
+    extrapolation of the last two converged steps (:func:`secant_guess`), "none" with the last one.
 
     Returns ``(ocp, engine result, steps)``: the last problem solved (or attempted, on
     failure) and its result; ``steps`` lists (M_bar, success, iterations) of every attempt.
     """
     steps, path = [], _Path()
+    predictor = MEAN_MACH_PREDICTOR if predictor is None else predictor
+    done = []  # (M_bar, engine result) of the converged solves, in order
 
     def solve(M, seed):
         o = ocp if seed.first else dataclasses.replace(ocp, mean_mach=float(M))
-        xx, yy, pp = _guess(seed, o.n_switch)
+        if predictor == "secant" and not seed.first and len(done) >= 2:
+            (M0, r0), (M1, r1) = done[-2], done[-1]
+            xx, yy, pp = secant_guess(r0, r1, (float(M) - M1) / (M1 - M0), o.n_switch)
+        else:
+            xx, yy, pp = _guess(seed, o.n_switch)
         r = engine_solve(o, periodic_bc(o, phase), xx, yy, pp, tol,
                          max_iter if seed.first else min(max_iter, STEP_MAX_ITER), None, "continuation", verbose,
                          method=method)
         steps.append((o.mean_mach if seed.first else float(M), bool(r.success), int(r.niter)))
+        if r.success:
+            done.append((o.mean_mach, r))
         if log and not seed.first:
             log(f"continuation: mean Mach {M:.4f}: {'ok' if r.success else 'failed'} ({r.niter} iterations)")
         return path.record(o, r)

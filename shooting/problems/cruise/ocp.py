@@ -34,7 +34,7 @@ import numpy as np
 from ...errors import InputError
 from ...models.config import DEFAULT, ModelConfig
 from ...models.dynamics import ALPHA_MAX_DEG, ALPHA_MIN_DEG, rates_V, flight_point
-from ...models.vehicle import cl_alpha_per_deg, induced_drag_factor, lift_coefficient
+from ...models.vehicle import cl0, cl_alpha_per_deg, induced_drag_factor, lift_coefficient
 from ...models.vehicle import thrust_coefficient_max, thrust_coefficient_max_dalpha
 
 __all__ = ["Scales", "CruiseOCP", "R_REF_M", "CS_STEP", "arc_nodes"]
@@ -42,6 +42,12 @@ __all__ = ["Scales", "CruiseOCP", "R_REF_M", "CS_STEP", "arc_nodes"]
 R_REF_M = 1.0e6  #: scale of a free final range in ``p``
 CS_STEP = 1e-30  #: complex-step size (scaled variables are O(1))
 _D2R = np.pi / 180.0
+#: the derivatives of the alpha* iterations: "real" (:meth:`CruiseOCP.alpha_newton_derivatives`)
+#: or "complex" (complex step of :meth:`CruiseOCP.dH_dalpha`, the former way; benchmarks)
+ALPHA_NEWTON = "real"
+#: :meth:`CruiseOCP.rhs` takes the rates from the real part of its complex-step evaluation (True)
+#: or from a second, real evaluation of the model (False, the former way; benchmarks)
+SHARED_TERMS = True
 
 
 def arc_nodes(switches, per_arc: int) -> np.ndarray:
@@ -240,6 +246,46 @@ class CruiseOCP:
         return (P * T1 + Qv * (T1 * ca - T0 * sa * _D2R - q * S * 2.0 * K * CL * cla)
                 + Qg * (q * S * cla + T1 * sa + T0 * ca * _D2R))
 
+    def alpha_newton_derivatives(self, fp, coef, s):
+        """dH~/dalpha and d2H~/dalpha2 (per degree) as a function of alpha, in real arithmetic.
+
+        The alpha-independent factors of :meth:`dH_dalpha` (q, the Mach-number fits, the
+        exponent of Eq. (35)) are evaluated once; C_T' = C_T g and C_T'' = C_T (g^2 + g') with
+        g = d ln C_T / dalpha = p/(alpha+5) - 2 c (alpha + 5 - w), c = M^0.08/200, w = 35/M^0.6,
+        p = 1/4 (prefactor "exponent") or 1 ("factor").  Used for the iterations of
+        :meth:`alpha_star` (the same values as the complex step of :meth:`dH_dalpha`, to rounding).
+
+        Returns
+        -------
+        callable
+            ``alpha_deg (m,) -> (H_a, H_aa)``, each (m,).
+        """
+        P, Qv, Qg = coef
+        M, q = fp.mach, fp.q_Pa
+        S, Ae = self.cfg.vehicle.wing_area_m2, self.cfg.vehicle.engine_area_m2
+        cla, K, c0 = cl_alpha_per_deg(M), induced_drag_factor(M), cl0(M)
+        c, w = M ** 0.08 / 200.0, 35.0 / M ** 0.6
+        pw = 0.25 if self.cfg.thrust_prefactor == "exponent" else 1.0
+        sqA = s * q * Ae
+        qS = q * S
+        D = _D2R
+
+        def derivatives(alpha_deg):
+            u = alpha_deg + 5.0
+            g = pw / u - 2.0 * c * (u - w)
+            T0 = sqA * thrust_coefficient_max(M, alpha_deg, self.cfg)
+            T1 = T0 * g
+            T2 = T0 * (g * g - pw / (u * u) - 2.0 * c)
+            ca, sa = np.cos(alpha_deg * D), np.sin(alpha_deg * D)
+            CL = c0 + cla * alpha_deg
+            Ha = (P * T1 + Qv * (T1 * ca - T0 * sa * D - qS * 2.0 * K * CL * cla)
+                  + Qg * (qS * cla + T1 * sa + T0 * ca * D))
+            Haa = (P * T2 + Qv * (T2 * ca - 2.0 * T1 * sa * D - T0 * ca * D * D - qS * 2.0 * K * cla * cla)
+                   + Qg * (T2 * sa + 2.0 * T1 * ca * D - T0 * sa * D * D))
+            return Ha, Haa
+
+        return derivatives
+
     def alpha_derivatives(self, Y, alpha_deg, s, p):
         """dH~/dalpha and d2H~/dalpha2 (per degree) at states ``Y`` (n, m), ``alpha_deg`` (m,).
 
@@ -259,7 +305,9 @@ class CruiseOCP:
 
         Started from the closed-form minimizer of the engine-off Hamiltonian (quadratic in
         C_L: C_L* = Qg / (2 Qv K)) unless ``alpha0`` is given; safeguarded Newton steps (at
-        most 3 deg, gradient steps where H_aa <= 0), clipped to [ALPHA_MIN_DEG, ALPHA_MAX_DEG].
+        most 3 deg, gradient steps where H_aa <= 0), clipped to [ALPHA_MIN_DEG, ALPHA_MAX_DEG],
+        on the real-arithmetic derivatives of :meth:`alpha_newton_derivatives`; the returned H_aa
+        and the convergence test from the complex step of :meth:`dH_dalpha`.
 
         Returns
         -------
@@ -286,9 +334,14 @@ class CruiseOCP:
             al = np.broadcast_to(np.asarray(alpha0, float), Y.shape[1:]).copy()
         al = np.clip(al, ALPHA_MIN_DEG, ALPHA_MAX_DEG)
         e = 1e-20
+        if ALPHA_NEWTON == "real":
+            derivatives = self.alpha_newton_derivatives(fp, coef, s)
+        else:
+            def derivatives(a):
+                z = self.dH_dalpha(fp, coef, a + 1j * e, s)
+                return z.real, z.imag / e
         for _ in range(maxiter):
-            z = self.dH_dalpha(fp, coef, al + 1j * e, s)
-            Ha, Haa = z.real, z.imag / e
+            Ha, Haa = derivatives(al)
             step = np.where(Haa > 0, -Ha / np.where(Haa > 0, Haa, 1.0), -np.sign(Ha))
             step = np.clip(step, -3.0, 3.0)
             new = np.clip(al + step, ALPHA_MIN_DEG, ALPHA_MAX_DEG)
@@ -306,7 +359,9 @@ class CruiseOCP:
     def rhs(self, Y, s, p, alpha=None):
         """dY/dtau at augmented states ``Y`` (n, m) on arcs of throttle ``s`` (m,).
 
-        [f~, -dH~/dx~ (complex step, alpha fixed at alpha*: envelope theorem), L~, M].
+        [f~, -dH~/dx~ (complex step, alpha fixed at alpha*: envelope theorem), L~, M]; with
+        :data:`SHARED_TERMS` f~, L~ and M are the real parts of the complex-step evaluation (of
+        the direction of the last state, whose altitude is real), one model evaluation in all.
         """
         nx, n = self.nx, self.n
         Y = np.asarray(Y, float)
@@ -316,9 +371,14 @@ class CruiseOCP:
         Yc = np.broadcast_to(Y[:2 * nx, None, :], (2 * nx, nx, m_)).astype(complex)
         idx = np.arange(nx)
         Yc[idx, idx, :] += 1j * CS_STEP
-        Hc = self.hamiltonian(Yc, alpha, s, p)  # (nx, m)
-        _, L, f, M = self.terms(Y[:nx], alpha, s)
         out = np.empty((n, m_))
+        if SHARED_TERMS:
+            _, Lc, fc, Mc = self.terms(Yc[:nx], alpha, s)  # (nx, nx, m), (nx, m), (nx, m)
+            Hc = Lc + self.r_f(p) * np.sum(Yc[nx:2 * nx] * fc, axis=0) + self.nu(p) * Mc
+            f, L, M = fc.real[:, -1], Lc.real[-1], Mc.real[-1]
+        else:
+            Hc = self.hamiltonian(Yc, alpha, s, p)  # (nx, m)
+            _, L, f, M = self.terms(Y[:nx], alpha, s)
         out[:nx] = self.r_f(p) * f
         out[nx:2 * nx] = -Hc.imag / CS_STEP
         out[self.iJ] = L

@@ -2,13 +2,17 @@
 
 Every bang-bang solve of the package goes through :func:`engine_solve`: the multi-arc engine
 (:func:`shooting.engine.solve_bvp`, the switching points ``p[:n_switch]`` as unknowns, the
-Jacobian of ``bc`` by the engine's central differences) with the problem's telemetry metadata.
+Jacobian of ``bc`` by the engine's central differences) with the problem's telemetry metadata,
+and the Jacobian of the right-hand side assembled by :mod:`.jacobian` (``JACOBIAN = "assembled"``;
+``"engine"``: the engine's central differences of the whole right-hand side, the former way,
+kept for side-by-side benchmarks).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ...engine import Telemetry, solve_bvp
+from .jacobian import CruiseJacobian
 from .ocp import CruiseOCP, arc_nodes
 
 __all__ = ["X_NAME", "ENGINE_OPTIONS", "engine_solve", "telemetry_for", "J_of", "resampled_guess", "strip_switch_nodes"]
@@ -19,7 +23,11 @@ X_NAME = "tau (r / r_f)"
 #: the engine settings every cruise solve uses unless it overrides them: ``tol`` is a bound on the
 #: scaled continuity defects and boundary residuals (``newton_tol="tol"``, not an rms-residual
 #: bound), DOP853 at rtol 1e-10 / atol 1e-12, one integrator step per segment to place the nodes
-ENGINE_OPTIONS = dict(newton_tol="tol", rtol=1e-10, atol=1e-12, steps_per_segment=1.0)
+ENGINE_OPTIONS = dict(newton_tol="tol", rtol=1e-10, atol=1e-12, steps_per_segment=1.0, integrator="dop853")
+
+#: how the Jacobian of the right-hand side is formed: "assembled" (:mod:`.jacobian`: one alpha*
+#: solve per point) or "engine" (central differences over 2 n + 1 columns, each solving alpha*)
+JACOBIAN = "assembled"
 
 
 def telemetry_for(ocp: CruiseOCP, name: str, sinks=None, **problem) -> Telemetry:
@@ -42,9 +50,11 @@ def engine_solve(ocp: CruiseOCP, bc, x, y, p, tol: float, max_iter: int, sinks, 
     ``tol`` is both the engine's continuity and boundary tolerance; ``method`` the root solver
     ("newton": the engine's sparse Newton; "hybr" / "lm": ``scipy.optimize.root`` with the
     analytic shooting Jacobian); ``options`` go to :func:`~shooting.engine.solve_bvp` (e.g.
-    ``rtol``, ``refine``).  Returns the engine result.
+    ``rtol``, ``refine``); the right-hand side's Jacobian as :data:`JACOBIAN` says.  Returns the
+    engine result.
     """
-    return solve_bvp(ocp.fun, bc, x, y, p, switches=list(range(ocp.n_switch)), tol=tol, bc_tol=tol,
+    fun_jac = CruiseJacobian(ocp) if JACOBIAN == "assembled" else None
+    return solve_bvp(ocp.fun, bc, x, y, p, fun_jac=fun_jac, switches=list(range(ocp.n_switch)), tol=tol, bc_tol=tol,
                      max_iter=max_iter, verbose=verbose, method=method,
                      telemetry=telemetry_for(ocp, name, sinks, throttle_arcs=list(ocp.throttle)),
                      **{**ENGINE_OPTIONS, **options})

@@ -56,15 +56,16 @@ def _previous_solution(route: str, base: ModelConfig, opts: SolveOptions, seed_c
     prev = solution_cache[r] if r in CASES else None
     for name in reversed(chain):
         prev = _solve(name, base, opts, prev=prev, both_atmospheres=False, seed_cache=seed_cache,
-                      solution_cache=solution_cache, log=log)
+                      solution_cache=solution_cache, log=log, floquet=False)  # only a starting point
     return prev
 
 
 def _solve(name: str, base: ModelConfig, opts: SolveOptions, *, route=None, params=None, phase=None,
            free_range=None, sinks=None, both_atmospheres=False, seed_cache=None, solution_cache=None, perturb=None,
-           log=None, compare=False, prev=None) -> CruiseResult:
+           log=None, compare=False, prev=None, floquet=True) -> CruiseResult:
     """One case along ``route`` (default :data:`ROUTES`, checked by the caller); a continuation
-    route starts from ``prev``, the solution of the route's case (:func:`_previous_solution`)."""
+    route starts from ``prev``, the solution of the route's case (:func:`_previous_solution`);
+    ``floquet``: with the Floquet multipliers (:func:`finish_case`)."""
     case, cfg, sp, seed, defect0, t_seed = case_setup(name, base, params, free_range, seed_cache)
     route = route or ROUTES[name]
     if route in CASES and not prev.success:
@@ -101,7 +102,8 @@ def _solve(name: str, base: ModelConfig, opts: SolveOptions, *, route=None, para
                        message=MESSAGES[CruiseStatus.RANGE_MAXIMUM].format(detail=r_f_check.get("message", "")))
     if solution_cache is not None and out.success:
         solution_cache[name] = out
-    return finish_case(out, base, opts, sinks=sinks, both_atmospheres=both_atmospheres, compare=compare, log=log)
+    return finish_case(out, base, opts, sinks=sinks, both_atmospheres=both_atmospheres, compare=compare,
+                       floquet=floquet, log=log)
 
 
 def finish_case(out: CruiseResult, base: ModelConfig, opts: SolveOptions, *, sinks=None, both_atmospheres=False,
@@ -199,7 +201,7 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
                nodes_per_arc: int = 10, sinks=None, both_atmospheres: bool = True, seed_cache: dict | None = None,
                solution_cache: dict | None = None, perturb=None, verbose: int = 0, log=None,
                compare: bool = False, method: str = "newton", mean_mach: float | None = None,
-               range_m: float | None = None) -> CruiseResult:
+               range_m: float | None = None, floquet: bool = True) -> CruiseResult:
     """Solve one exact case.
 
     Parameters
@@ -248,6 +250,10 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
         Periodic cases: the energy level (range-mean Mach number, within
         :data:`~.cases.MEAN_MACH_RANGE`) and the fixed range r_f (m) asked for, reached by
         continuation from the case's own solution (:func:`solve_at_level`; key ``target``).
+    floquet : bool
+        Periodic cases: with the Floquet multipliers (key ``floquet_multipliers``); False leaves
+        them to a later :func:`finish_case` (the exact stage computes them beside the chain of
+        continuations, off its critical path).
 
     Returns
     -------
@@ -280,7 +286,7 @@ def solve_case(name: str, base: ModelConfig = DEFAULT, *, route: str | None = No
     if to_free:  # the fixed-r_f solution (no telemetry, no re-solve), then continued in r_f
         return _free_range_from(name, _solve(name, base, opts, **common), opts, sinks, log)
     return _solve(name, base, opts, free_range=free_range, sinks=sinks, both_atmospheres=both_atmospheres,
-                  solution_cache=solution_cache, compare=compare, **common)
+                  solution_cache=solution_cache, compare=compare, floquet=floquet, **common)
 
 
 def polish(name: str, restart: dict, base: ModelConfig = DEFAULT, *, tol: float = 1e-10, max_iter: int = 20,

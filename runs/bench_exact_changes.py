@@ -1,0 +1,170 @@
+"""The speed changes of the exact stage, one at a time, side by side in one process.
+
+    python runs/bench_exact_changes.py [--out runs/out/bench_exact_changes] [--repeat 1]
+                                       [--solves p1 p2 p1-us1976 p1-floquet]
+
+Variants, each adding one change to the one before (module switches, so that the same process
+runs all of them; the order alternates between rounds, so that a change of the machine's load
+hits every variant):
+
+* ``before``: alpha* iterations on the complex step of dH/dalpha (``ocp.ALPHA_NEWTON =
+  "complex"``), the rates of the right-hand side from a second model evaluation
+  (``ocp.SHARED_TERMS = False``), the engine's central-difference Jacobian (``shoot.JACOBIAN =
+  "engine"``), the mean-Mach steps seeded with the last solution
+  (``continuation.MEAN_MACH_PREDICTOR = "none"``): the code before these changes;
+* ``+alpha``: alpha* iterations in real arithmetic (``ALPHA_NEWTON = "real"``);
+* ``+shared``: one model evaluation per right-hand side (``SHARED_TERMS = True``);
+* ``+jacobian``: the Jacobian of the right-hand side assembled (``JACOBIAN = "assembled"``);
+* ``+secant``: the secant predictor of the mean-Mach continuation (``"secant"``).
+
+Solves: ``p1`` the seed route of P1; ``p2`` the route of P2 from P1 (model change, re-phasing,
+mean-Mach continuation); ``p1-us1976`` P1's re-solve under the 1976 standard; ``p1-floquet`` the
+assessment and Floquet multipliers of P1 (right-hand side evaluations only).  Per solve and
+variant: seconds, iterations, residual evaluations, Jacobians, status, J; the speed-up of each
+variant against ``before`` and against the variant before it.  Writes
+``bench_exact_changes.json``; prints a Markdown table.  Times only, no assertion.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+VARIANTS = {"before": ("complex", False, "engine", "none"), "+alpha": ("real", False, "engine", "none"),
+            "+shared": ("real", True, "engine", "none"), "+jacobian": ("real", True, "assembled", "none"),
+            "+secant": ("real", True, "assembled", "secant")}
+
+
+def _set(variant):
+    from shooting.problems.cruise import continuation, ocp, shoot
+
+    ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR = VARIANTS[variant]
+
+
+def _route(name, prev, seeds):
+    from shooting.models.config import DEFAULT
+    from shooting.problems.cruise.routes import ROUTES, CaseSetup, case_setup, route_function
+
+    case, cfg, sp, seed, d0, t = case_setup(name, DEFAULT, None, None, seeds)
+    r = route_function(ROUTES[name])(CaseSetup(name, case, cfg, sp, seed, d0, t, prev=prev))
+    return r.ocp, r.res, r.steps
+
+
+def _engine_row(ocp, res, steps):
+    """The final solve of a route, and its mean-Mach continuation: solves, failed ones, iterations."""
+    from shooting.problems.cruise.shoot import J_of
+
+    return dict(status=int(res.status), success=bool(res.success), niter=int(res.niter), nfev=int(res.nfev),
+                njev=int(getattr(res, "njev", 0) or 0), J_kg_m=J_of(ocp, res) if res.success else None,
+                continuation_solves=len(steps), continuation_failed=sum(not ok for _, ok, _ in steps),
+                continuation_iterations=sum(it for _, _, it in steps))
+
+
+def _us1976(prev):
+    from shooting.problems.cruise import CASES
+    from shooting.problems.cruise.compare import resolve_us1976
+    from shooting.problems.cruise.result import CruiseResult
+
+    out = CruiseResult(dict(prev))
+    res = prev["engine"]
+    resolve_us1976(out, prev["ocp"], res, np.asarray(res.p, float), CASES[prev["case"]], 1e-10, 40, None,
+                   prev["case"], 0)
+    u = out["us1976"]
+    return dict(status=0 if u["success"] else 3, success=u["success"], niter=u["iterations"], nfev=None, njev=None,
+                J_kg_m=u.get("J_kg_m"))
+
+
+def _floquet(prev):
+    from shooting.problems.cruise import CASES
+    from shooting.problems.cruise.assess import assess
+    from shooting.problems.cruise.floquet import cruise_floquet
+    from shooting.problems.cruise.result import CruiseResult
+
+    out = CruiseResult(dict(prev))
+    res = prev["engine"]
+    assess(out, prev["ocp"], res.y[:, 0], np.asarray(res.p, float), CASES[prev["case"]])
+    fq = cruise_floquet(prev["ocp"], res)
+    return dict(status=int(out["status"]), success=bool(fq["success"]), niter=None, nfev=None, njev=None,
+                J_kg_m=out["J_kg_m"], max_modulus=fq["state"]["max_modulus"])
+
+
+def run_one(kind, p1, seeds):
+    if kind == "p1":
+        return _engine_row(*_route("periodic-P1", None, seeds))
+    if kind == "p2":
+        return _engine_row(*_route("periodic-P2", p1, seeds))
+    if kind == "p1-us1976":
+        return _us1976(p1)
+    return _floquet(p1)
+
+
+def bench(solves, repeat):
+    """Rows (one per solve, variant and round)."""
+    from shooting.problems.cruise import solve_case
+
+    seeds = {}
+    _set("before")
+    p1 = solve_case("periodic-P1", both_atmospheres=False, seed_cache=seeds)  # the start of p2, us1976, floquet
+    rows, names = [], list(VARIANTS)
+    for rnd in range(repeat):
+        for v in (names if rnd % 2 == 0 else names[::-1]):
+            _set(v)
+            for kind in solves:
+                t0 = time.perf_counter()
+                row = run_one(kind, p1, seeds)
+                rows.append(dict(solve=kind, variant=v, round=rnd, seconds=time.perf_counter() - t0, **row))
+                print(rows[-1], flush=True)
+    _set("+secant")
+    return rows
+
+
+def summary(rows):
+    """Per solve and variant: seconds (summed over rounds), speed-ups, J difference to ``before``."""
+    out = {}
+    for kind in dict.fromkeys(r["solve"] for r in rows):
+        d, prev_t = {}, None
+        base = [r for r in rows if r["solve"] == kind and r["variant"] == "before"]
+        for v in VARIANTS:
+            rs = [r for r in rows if r["solve"] == kind and r["variant"] == v]
+            t = sum(r["seconds"] for r in rs)
+            J0, J = base[0]["J_kg_m"], rs[0]["J_kg_m"]
+            d[v] = dict(seconds=t, speedup_vs_before=sum(r["seconds"] for r in base) / t,
+                        speedup_vs_previous=None if prev_t is None else prev_t / t,
+                        niter=rs[0]["niter"], nfev=rs[0]["nfev"], njev=rs[0]["njev"],
+                        continuation=[rs[0].get(f"continuation_{k}") for k in ("solves", "failed", "iterations")],
+                        same_status=all(r["status"] == base[0]["status"] for r in rs),
+                        J_rel_diff=None if not (J0 and J) else abs(J / J0 - 1))
+            prev_t = t
+        out[kind] = d
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=os.path.join("runs", "out", "bench_exact_changes"))
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--solves", nargs="*", default=["p1", "p2", "p1-us1976", "p1-floquet"])
+    a = ap.parse_args(argv)
+    os.makedirs(a.out, exist_ok=True)
+    t0, load0 = time.perf_counter(), os.getloadavg()
+    rows = bench(a.solves, a.repeat)
+    s = summary(rows)
+    with open(os.path.join(a.out, "bench_exact_changes.json"), "w") as fh:
+        json.dump(dict(rows=rows, summary=s, wall_s=time.perf_counter() - t0, load_before=load0,
+                       load_after=os.getloadavg()), fh, indent=1)
+    print("| solve | variant | seconds | x vs before | x vs previous | iterations | Jacobians "
+          "| continuation solves / failed / iterations | J rel. diff | same status |\n|---|---|---|---|---|---|---|---|---|---|")
+    for k, d in s.items():
+        for v, r in d.items():
+            prev = "-" if r["speedup_vs_previous"] is None else f"{r['speedup_vs_previous']:.2f}"
+            rel = "-" if r["J_rel_diff"] is None else f"{r['J_rel_diff']:.1e}"
+            cont = "-" if r["continuation"][0] is None else " / ".join(str(c) for c in r["continuation"])
+            print(f"| {k} | {v} | {r['seconds']:.1f} | {r['speedup_vs_before']:.2f} | {prev} | {r['niter']} "
+                  f"| {r['njev']} | {cont} | {rel} | {r['same_status']} |")
+
+
+if __name__ == "__main__":
+    main()
