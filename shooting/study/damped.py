@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
+
 from ..errors import InputError, check_range
 from ..models.config import ModelConfig
-from ..models.steady import optimal_altitude
-from ..models.energy import specific_energy_J_kg
 from ..problems.cruise.assess import steady_reference
+from ..problems.cruise.baselines import glide_then_steady, steady_energy_J_kg, unconstrained_optimum
 from ..problems.cruise.cases import CASES
 from ..problems.cruise.damped import (chain_problem, damped_setup, end_state, new_result, result_fields,
                                       solve_chain_problem)
@@ -46,8 +47,9 @@ def _glide(s, e_final_J_kg, sinks=None) -> dict | None:
 
 
 def solve_drawdown(phi: float, cfg: ModelConfig | None = None, gamma: str = "free", setup=None, sinks=None,
-                   log=None, guess=None, per_period=(0.0, 1.0, 0.0)):
-    """One damped period with e(0) - e(r_f) = ``phi`` times the glide's loss (:class:`DampedResult`)."""
+                   log=None, guess=None, per_period=(0.0, 1.0, 0.0), baselines: bool = True):
+    """One damped period with e(0) - e(r_f) = ``phi`` times the glide's loss (:class:`DampedResult`),
+    with the baselines (:func:`add_baselines`) unless ``baselines`` is False."""
     check_range("drawdown", phi, 0.0, 1.0)
     t0 = time.perf_counter()
     s = setup or damped_setup(cfg)
@@ -61,24 +63,77 @@ def solve_drawdown(phi: float, cfg: ModelConfig | None = None, gamma: str = "fre
                              J_kg_m=0.0, fuel_kg=0.0, energy_corrected_J_kg_m=g["energy_corrected_J_kg_m"],
                              energy=g["energy"], mean_mach=float(_mean(g["histories"], "mach")),
                              cycles=[_glide_cycle(s, g)], iterations=g["iterations"], route=["glide"],
-                             histories=g["histories"], solve_time_s=time.perf_counter() - t0,
-                             baselines=_baselines_not_computed())
+                             histories=g["histories"], solve_time_s=time.perf_counter() - t0)
             _savings(out, s, chain_problem(s, 1, e_f).ocp)
+            if baselines:
+                add_baselines(out, s, sinks=sinks, log=log)
+            else:
+                out["baselines"] = _baselines_not_computed()
+            out["solve_time_s"] = time.perf_counter() - t0
             return out
     prob = chain_problem(s, 1, e_f, per_period=per_period, gamma=gamma)
     prob, res, rep, steps = solve_chain_problem(s, prob, guess=guess, sinks=sinks, name=f"damped-P5 phi={phi:g}",
                                                 log=log)
     out = new_result(**base, **{k: v for k, v in result_fields(s, prob, res, rep, steps).items() if k not in base})
-    out["solve_time_s"] = time.perf_counter() - t0
-    out["baselines"] = _baselines_not_computed()
     _savings(out, s, prob.ocp)
+    if baselines:
+        add_baselines(out, s, prob, _restart_guess(out), sinks=sinks, log=log)
+    else:
+        out["baselines"] = _baselines_not_computed()
+    out["solve_time_s"] = time.perf_counter() - t0
     return out
 
 
-def _baselines_not_computed() -> dict:
-    """The baselines' place in a result while they are not computed in this build (status says so)."""
-    msg = "not computed in this build (docs/damped.md, \"Not done\")"
-    return {k: dict(fuel_kg=None, status="not_computed", message=msg) for k in ("glide_then_steady", "unconstrained")}
+def _restart_guess(out):
+    """(x, y, p) of a converged result's restart state (None if it has none)."""
+    rs = out.get("restart")
+    return None if rs is None else tuple(np.asarray(rs[k], float) for k in ("x", "y", "p"))
+
+
+def _baselines_not_computed(why: str = "not asked for (baselines=False)") -> dict:
+    """The baselines' place in a result when they are not computed (status says so)."""
+    return {k: dict(fuel_kg=None, status="not_computed", message=why) for k in ("glide_then_steady", "unconstrained")}
+
+
+def _pct(fuel, base):
+    return None if fuel is None or not base else 100.0 * (1.0 - fuel / base)
+
+
+def add_baselines(out, s, prob=None, restart=None, sinks=None, log=None, try_glide: bool = True) -> None:
+    """Glide-then-steady and the unconstrained optimum (:mod:`~shooting.problems.cruise.baselines`)
+    for the task of ``out`` (same initial state, range and final energy), and the savings against them.
+
+    ``prob``/``restart`` (the converged chain problem and its (x, y, p)) seed the unconstrained
+    optimum; without them (the glide: fuel 0 is already the minimum) its fuel is that of ``out``.
+    Sets ``out["baselines"]``, ``out["savings_pct"]["glide_then_steady" | "unconstrained" |
+    "glide_then_steady_with_glide"]`` (the last against the real glide's variant, None without one) and
+    ``out["baselines"]["unconstrained"]["never_worse"]`` (fuel <= every feasible point's, 1e-9 relative).
+    """
+    if not out.get("success"):
+        out["baselines"] = _baselines_not_computed("the damped solve did not succeed")
+        return
+    e_f = out["cycles"][-1]["specific_energy_end_J_kg"]
+    gts = glide_then_steady(s.cfg, s.x0, e_f, out["range_m"], try_glide=try_glide, sinks=sinks)
+    if prob is None:
+        unc = dict(status="ok", fuel_kg=out["fuel_kg"], message="the engine-off glide is feasible: fuel 0 is the "
+                   "minimum of the unconstrained problem too")
+    else:
+        unc = unconstrained_optimum(s, prob, restart, sinks=sinks, log=log)
+        rep = unc.pop("report", None)
+        if rep is not None:
+            unc.update(bc_residual_max=rep["bc_residual_max"], checks_passed=bool(rep["checks"]["passed"]),
+                       switching_sign_ok=bool(rep["checks"]["switching_sign_ok"]),
+                       ke_pe_end=rep["cycles"][-1]["ke_pe_end"], cycles=rep["cycles"],
+                       energy_corrected_J_kg_m=rep["energy_corrected_J_kg_m"])
+    if unc.get("fuel_kg") is not None:
+        feasible = [out["fuel_kg"]] + ([gts["fuel_kg"]] if gts.get("fuel_kg") is not None else [])
+        unc["never_worse"] = bool(all(unc["fuel_kg"] <= f * (1.0 + 1e-9) + 1e-9 for f in feasible))
+    out["baselines"] = dict(glide_then_steady=gts, unconstrained=unc)
+    sv = dict(out.get("savings_pct") or {})
+    wg = gts.get("with_glide") or {}
+    sv.update(glide_then_steady=_pct(out["fuel_kg"], gts.get("fuel_kg")), unconstrained=_pct(out["fuel_kg"], unc.get("fuel_kg")),
+              glide_then_steady_with_glide=_pct(out["fuel_kg"], wg.get("fuel_kg")))
+    out["savings_pct"] = sv
 
 
 def _mean(hist, key):
@@ -97,16 +152,8 @@ def _glide_cycle(s, g) -> dict:
                 ke_pe_end=float(ke_pe_ratio(h["h_m"][-1], h["V_m_s"][-1], s.cfg)), burn_m=0.0)
 
 
-def steady_energy_J_kg(mach: float, cfg: ModelConfig, mass_kg: float) -> float:
-    """Specific energy of steady cruise at Mach ``mach`` at its optimal altitude."""
-    from ..models.dynamics import air
-
-    opt = optimal_altitude(mach, cfg, mass_kg)
-    return float(specific_energy_J_kg(opt.h_m, mach * float(air(opt.h_m, cfg)[1]), cfg))
-
-
 def solve_chain(periods: int, phi: float | None = None, range_m: float | None = None, cfg: ModelConfig | None = None,
-                setup=None, sinks=None, log=None, fixed_point: int = 3):
+                setup=None, sinks=None, log=None, fixed_point: int = 3, baselines: bool = True):
     """K damped periods, the ratio matched at every cycle boundary (:class:`DampedResult`).
 
     Total drawdown ``phi`` times the one-period glide loss, or (None) down to the energy of steady
@@ -134,9 +181,12 @@ def solve_chain(periods: int, phi: float | None = None, range_m: float | None = 
         if abs(target - targets[-1]) <= 1e-6 * target:
             break
         targets.append(target)
-    out["solve_time_s"] = time.perf_counter() - t0
-    out["baselines"] = _baselines_not_computed()
     _savings(out, s, chain_problem(s, periods, targets[-1], range_m=range_m).ocp)
+    if baselines:
+        add_baselines(out, s, prob, _restart_guess(out), sinks=sinks, log=log)
+    else:
+        out["baselines"] = _baselines_not_computed()
+    out["solve_time_s"] = time.perf_counter() - t0
     return out
 
 
@@ -157,23 +207,23 @@ def guess_from(res):
     rs = res["restart"]
     thr, per = [float(v) for v in rs["throttles"]], [int(v) for v in rs["period_of_arc"]]
     per_period = [tuple(t for t, k in zip(thr, per) if k == kk) for kk in range(max(per) + 1)]
-    import numpy as np
-
     return per_period, (np.asarray(rs["x"], float), np.asarray(rs["y"], float), np.asarray(rs["p"], float))
 
 
 def solve_family(phis, cfg: ModelConfig | None = None, gamma: str = "free", log=None, setup=None, start=None,
-                 sinks=None):
+                 sinks=None, baselines: bool = False):
     """The drawdown family by continuation in phi: each value solved from the previous converged one
-    (the first from ``start``, a converged result, or from the seed).  Returns a list of results."""
+    (the first from ``start``, a converged result, or from the seed), with the baselines of each
+    (:func:`add_baselines`, minutes per value) only if ``baselines``.  Returns a list of results."""
     s = setup or damped_setup(cfg)
     out, prev = [], start
     for phi in phis:
         if prev is not None and prev.get("restart") is not None:
             per_period, guess = guess_from(prev)
-            r = solve_drawdown(phi, gamma=gamma, setup=s, log=log, guess=guess, per_period=per_period[0], sinks=sinks)
+            r = solve_drawdown(phi, gamma=gamma, setup=s, log=log, guess=guess, per_period=per_period[0], sinks=sinks,
+                               baselines=baselines)
         else:
-            r = solve_drawdown(phi, gamma=gamma, setup=s, log=log, sinks=sinks)
+            r = solve_drawdown(phi, gamma=gamma, setup=s, log=log, sinks=sinks, baselines=baselines)
         out.append(r)
         if r["success"] and r.get("restart") is not None:
             prev = r
@@ -196,6 +246,12 @@ def format_damped(res) -> str:
                          f"{c['fuel_kg']:8.1f} kg  e {c['specific_energy_start_J_kg'] / 1e6:.4f} -> "
                          f"{c['specific_energy_end_J_kg'] / 1e6:.4f} MJ/kg  K.E./P.E. {c['ke_pe_start']:.6f} -> "
                          f"{c['ke_pe_end']:.6f}")
+    sv = res.get("savings_pct") or {}
     for k, b in (res.get("baselines") or {}).items():
-        lines.append(f"  baseline {k}: {b['status']}")
+        fuel = "" if b.get("fuel_kg") is None else f", fuel {b['fuel_kg']:.1f} kg, saving against it {f(sv.get(k), '.2f')} %"
+        lines.append(f"  baseline {k}: {b['status']}{fuel} ({b.get('message', '')})")
+        wg = b.get("with_glide") or {}
+        if wg.get("fuel_kg") is not None:
+            lines.append(f"    with a glide of {wg['range_m'] / 1e3:.1f} km first: fuel {wg['fuel_kg']:.1f} kg, saving "
+                         f"against it {f(sv.get('glide_then_steady_with_glide'), '.2f')} %")
     return "\n".join(lines)

@@ -94,22 +94,37 @@ DAMPED_PHIS = (0.0, 0.5, 1.0)
 
 
 def stage_damped(out_dir, cfg, progress):
-    """The damped energy-drawdown family by continuation in phi (:mod:`shooting.study.damped`), logged."""
+    """The damped energy-drawdown family by continuation in phi (:mod:`shooting.study.damped`), logged,
+    with both baselines of every value (glide-then-steady, the unconstrained optimum)."""
     from . import damped as dm
 
     log = (lambda s: print(s, file=progress, flush=True)) if progress else None
     with _log_context(out_dir, "damped") as sink:
-        fam = dm.solve_family(DAMPED_PHIS, cfg=cfg, log=log, sinks=sink)
-    rows = ["| phi | status | arcs | J kg/m | energy-corrected J kg/m | mean M | steady J kg/m | saving % | "
-            "energy-corrected saving % |", "|---|---|---|---|---|---|---|---|---|"]
+        fam = dm.solve_family(DAMPED_PHIS, cfg=cfg, log=log, sinks=sink, baselines=True)
+    rows = ["| phi | status | arcs | fuel kg | J kg/m | energy-corrected J kg/m | mean M | steady J kg/m | saving % | "
+            "energy-corrected saving % | glide-then-steady kg (limit / with a glide) | saving % | "
+            "unconstrained kg (status) | saving % |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     f = lambda v, fmt: "—" if v is None else format(v, fmt)  # noqa: E731
     for r in fam:
-        sv = (r.get("savings_pct") or {}).get("steady")
+        sv = r.get("savings_pct") or {}
+        b = r.get("baselines") or {}
+        g, u = b.get("glide_then_steady", {}), b.get("unconstrained", {})
         rows.append(f"| {r['drawdown']:.2f} | {int(r['status'])} | {r.get('throttle_arcs', 'glide')} | "
-                    f"{f(r.get('J_kg_m'), '.7f')} | {f(r.get('energy_corrected_J_kg_m'), '.7f')} | "
-                    f"{f(r.get('mean_mach'), '.3f')} | {f(r.get('J_ss_kg_m'), '.7f')} | {f(sv, '.2f')} | "
-                    f"{f(r.get('energy_corrected_savings_pct'), '.2f')} |")
-    md = "\n".join(rows) + "\n\nMethod and audit: `docs/damped.md`. Chains and baselines: not in this stage yet."
+                    f"{f(r.get('fuel_kg'), '.1f')} | {f(r.get('J_kg_m'), '.7f')} | "
+                    f"{f(r.get('energy_corrected_J_kg_m'), '.7f')} | "
+                    f"{f(r.get('mean_mach'), '.3f')} | {f(r.get('J_ss_kg_m'), '.7f')} | {f(sv.get('steady'), '.2f')} | "
+                    f"{f(r.get('energy_corrected_savings_pct'), '.2f')} | {f(g.get('fuel_kg'), '.1f')} / "
+                    f"{f((g.get('with_glide') or {}).get('fuel_kg'), '.1f')} | "
+                    f"{f(sv.get('glide_then_steady'), '.2f')} / {f(sv.get('glide_then_steady_with_glide'), '.2f')} | {f(u.get('fuel_kg'), '.1f')} ({u.get('status', '—')}) | "
+                    f"{f(sv.get('unconstrained'), '.2f')} |")
+    md = "\n".join(rows) + (
+        "\n\nSavings are 100 (1 - fuel / baseline fuel): negative against the unconstrained optimum means the "
+        "K.E./P.E. condition costs that much fuel. Glide-then-steady: its shortest-glide limit (steady cruise "
+        "at the final energy over the whole range, the issue's definition taken to its end) / an engine-off glide "
+        "to that steady point, then steady cruise for the rest (cheaper: the glide covers range for free; "
+        "docs/damped.md). Method and audit: `docs/damped.md`. "
+        "Multi-period chains (K > 1): not in this stage, they do not converge yet (docs/damped.md, \"Not done\").")
     return md, [r.summary() for r in fam]
 
 

@@ -30,7 +30,14 @@ def test_phi_one_is_todays_glide(setup):
     drawn = c["specific_energy_start_J_kg"] - c["specific_energy_end_J_kg"]
     assert drawn == pytest.approx(setup.delta_e_glide_J_kg, rel=1e-8)
     assert r["energy_corrected_J_kg_m"] > r["J_ss_kg_m"]  # the glide spends its energy: worse than steady
-    assert set(r.summary()["baselines"]) == {"glide_then_steady", "unconstrained"}
+    b = r.summary()["baselines"]
+    assert set(b) == {"glide_then_steady", "unconstrained"}
+    assert b["unconstrained"]["fuel_kg"] == 0.0 and b["unconstrained"]["never_worse"]
+    g = b["glide_then_steady"]
+    assert g["status"] == "ok" and g["fuel_kg"] > 0.0
+    wg = g["with_glide"]  # a real glide to the steady point, then steady: cheaper than the zero-range limit
+    assert wg["success"] and 0.0 < wg["range_m"] < r["range_m"] and 0.0 < wg["fuel_kg"] < g["fuel_kg"]
+    assert r["savings_pct"]["glide_then_steady"] == 100.0
 
 
 @pytest.mark.skipif(not os.path.exists(RESTART), reason="no cached restart state")
@@ -39,7 +46,7 @@ def test_energy_neutral_period_from_restart(setup):
         rs = json.load(f)
     per = tuple(rs["throttles"])
     guess = tuple(np.asarray(rs[k], float) for k in ("x", "y", "p"))
-    r = solve_drawdown(rs["drawdown"], setup=setup, guess=guess, per_period=per)
+    r = solve_drawdown(rs["drawdown"], setup=setup, guess=guess, per_period=per, baselines=False)
     assert r["status"] == DampedStatus.OPTIMAL, r["message"]
     assert r["J_kg_m"] > 0.0
     assert r["checks"]["passed"] and r["checks"]["switching_sign_ok"]

@@ -36,7 +36,7 @@ from .ocp import CruiseOCP
 from .routes import case_setup
 
 __all__ = ["DampedSetup", "damped_setup", "end_state", "chain_problem", "seed_guess", "arcs_from_switching",
-           "solve_chain_problem", "status_of"]
+           "solve_chain_problem", "status_of", "arcs_without_negative"]
 
 
 @dataclass(frozen=True)
@@ -128,7 +128,8 @@ def arcs_from_switching(prob: ChainProblem, rep: dict, min_arc_m: float = 2e3):
         thr = [float(burn[0])]
         for i in np.flatnonzero(burn[1:] != burn[:-1]):
             rc = 0.5 * (rr[i] + rr[i + 1])
-            if rc - cuts[-1] >= min_arc_m and c["r_end_m"] - rc >= min_arc_m and rr[i + 1] > rr[i]:
+            if (rc - cuts[-1] >= min_arc_m and c["r_end_m"] - rc >= min_arc_m and rr[i + 1] > rr[i]
+                    and float(burn[i + 1]) != thr[-1]):  # a skipped short arc leaves no twin throttles
                 cuts.append(rc)
                 thr.append(float(burn[i + 1]))
         per_thr.append(tuple(thr))
@@ -136,8 +137,39 @@ def arcs_from_switching(prob: ChainProblem, rep: dict, min_arc_m: float = 2e3):
     return per_thr, np.array(edges)
 
 
+def arcs_without_negative(prob: ChainProblem, p, r):
+    """The arcs of a chain point whose arc lengths ``prob.lengths_m(p)`` are partly negative, merged
+    into a flyable structure: an arc that ends at or before the farthest range reached so far is
+    dropped, the next one starts there, and neighbours of one throttle in one period are joined.
+
+    ``r`` (S,): the range of the integrated samples (:func:`trajectory_of`), in order of the arcs.
+    Returns ``(per-period throttles, arc edges (A' + 1,) m, keep (S,) bool: the samples on the
+    farthest-range-so-far front, a nondecreasing trajectory for :func:`~.chain_seed.stacked_guess`)``.
+    """
+    L = prob.lengths_m(p)
+    ends = np.cumsum(L)
+    top, arcs = 0.0, []  # (period, throttle, end)
+    for j, (thr, k) in enumerate(zip(prob.throttles, prob.period_of_arc)):
+        if ends[j] <= top:
+            continue
+        if arcs and arcs[-1][0] == k and arcs[-1][1] == thr:
+            arcs[-1] = (k, thr, ends[j])
+        else:
+            arcs.append((k, thr, ends[j]))
+        top = ends[j]
+    per_thr = [tuple(t for kk, t, _ in arcs if kk == k) for k in range(prob.K)]
+    if any(not q for q in per_thr):
+        raise ValueError("a whole period has non-positive length: no flyable structure to merge into")
+    keep = r >= np.maximum.accumulate(r)
+    return per_thr, np.array([0.0] + [e for _, _, e in arcs]), keep
+
+
 def status_of(rep: dict):
-    """Status and detail of an integrated chain report."""
+    """Status and detail of an integrated chain report (a negative arc length first: nothing else
+    of such a point means anything)."""
+    neg = [(j, v) for j, v in enumerate(rep.get("lengths_m", [])) if v < 0.0]
+    if neg:
+        return DampedStatus.NEGATIVE_ARC, ", ".join(f"arc {j + 1}: {v / 1e3:.3f} km" for j, v in neg)
     bad = []
     if rep["bc_residual_max"] > CHAIN_TOL:
         bad.append(f"boundary residual {rep['bc_residual_max']:.1e}")
@@ -179,10 +211,14 @@ def solve_chain_problem(s: DampedSetup, prob: ChainProblem, guess=None, max_rest
         rep = chain_report(prob, tr, res.p)
         status, _ = status_of(rep)
         step["status"] = int(status)
-        if status != DampedStatus.WRONG_ARC_STRUCTURE or attempt == max_restructure:
+        if status not in (DampedStatus.WRONG_ARC_STRUCTURE, DampedStatus.NEGATIVE_ARC) or attempt == max_restructure:
             return prob, res, rep, steps
-        per_thr, edges = arcs_from_switching(prob, rep)
         r, Y = trajectory_of(prob, tr)
+        if status == DampedStatus.NEGATIVE_ARC:
+            per_thr, edges, keep = arcs_without_negative(prob, res.p, r)
+            r, Y = r[keep], Y[:, keep]
+        else:
+            per_thr, edges = arcs_from_switching(prob, rep)
         prob = dataclasses.replace(prob, throttles=tuple(v for q in per_thr for v in q),
                                    period_of_arc=tuple(k for k, q in enumerate(per_thr) for _ in q),
                                    ocp=dataclasses.replace(prob.ocp, throttle=tuple(v for q in per_thr for v in q)))

@@ -22,6 +22,7 @@ class DampedStatus(IntEnum):
     NOT_CONVERGED = 2  #: the multiple-shooting solve (or the continuation toward it) failed
     CHECK_FAILED = 3  #: converged, but a boundary-condition residual or necessary condition failed
     GLIDE = 4  #: an engine-off glide meets the end conditions: J = 0 is the global minimum
+    NEGATIVE_ARC = 5  #: converged, but an arc has a negative length: not a flyable trajectory
 
 
 DAMPED_MESSAGES = {
@@ -41,6 +42,11 @@ DAMPED_MESSAGES = {
     DampedStatus.GLIDE:
         "An engine-off glide meets the end conditions, so the minimum fuel is zero (fuel >= 0); the glide "
         "spends the drawn energy instead: compare the energy-corrected J.",
+    DampedStatus.NEGATIVE_ARC:
+        "Converged to a root of the necessary conditions with a NEGATIVE arc length ({detail}): the range runs "
+        "backwards on that arc, so this is not a trajectory at all and its J bounds nothing. Try: fewer arcs "
+        "(the negative one merged into its neighbours, as the restructuring does), or a guess nearer a "
+        "converged neighbour.",
 }
 
 #: the keys of :meth:`DampedResult.summary`, in order
