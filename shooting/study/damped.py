@@ -11,6 +11,7 @@ range-mean Mach (:func:`~shooting.problems.cruise.assess.steady_reference`) and 
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -20,6 +21,7 @@ from ..models.config import ModelConfig
 from ..problems.cruise.assess import steady_reference
 from ..problems.cruise.baselines import glide_then_steady, steady_energy_J_kg, unconstrained_optimum
 from ..problems.cruise.cases import CASES
+from ..problems.cruise.chain_coupling import couple_periods
 from ..problems.cruise.damped import (chain_problem, damped_setup, end_state, new_result, result_fields,
                                       solve_chain_problem)
 from ..problems.cruise.damped_result import DAMPED_MESSAGES, DampedStatus
@@ -152,12 +154,68 @@ def _glide_cycle(s, g) -> dict:
                 ke_pe_end=float(ke_pe_ratio(h["h_m"][-1], h["V_m_s"][-1], s.cfg)), burn_m=0.0)
 
 
+def _one_period(s, e_f: float, range_m: float | None, sinks=None, log=None):
+    """The one-period problem ending at ``e_f`` over ``range_m`` (None: r_f of P5) and its solve,
+    ``(prob, res, rep, steps)``: from the Eq. (42) seed, else by steps in the final energy from the
+    energy-neutral period (a quarter of the way each)."""
+    prob = chain_problem(s, 1, e_f, range_m=range_m)
+    prob, res, rep, steps = solve_chain_problem(s, prob, sinks=sinks, name="damped-P5 one period", log=log)
+    if (rep is not None and "checks" in rep) or abs(e_f - s.e0_J_kg) <= 1e-9 * s.e0_J_kg:
+        return prob, res, rep, steps
+    prob, res, rep, more = solve_chain_problem(s, chain_problem(s, 1, s.e0_J_kg, range_m=range_m), sinks=sinks,
+                                               name="damped-P5 one period, energy-neutral", log=log)
+    steps += more
+    for e in np.linspace(s.e0_J_kg, e_f, 5)[1:]:
+        if rep is None or "checks" not in rep:
+            break
+        prob, res, rep, more = solve_chain_problem(s, dataclasses.replace(prob, e_final_J_kg=float(e)),
+                                                   guess=(res.x, res.y, res.p), sinks=sinks,
+                                                   name=f"damped-P5 one period, e_f {e / 1e6:.4f} MJ/kg", log=log)
+        steps += more
+    return prob, res, rep, steps
+
+
+def _chain_at(s, periods: int, e_f: float, range_m: float | None, guess, sinks=None, log=None):
+    """The K-period chain ending at ``e_f``: from ``guess`` = (prob, res) of a chain at another final
+    energy, else (K = 1) from the seed, else from K copies of one period by the coupling homotopy
+    (:func:`~shooting.problems.cruise.chain_coupling.couple_periods`).  Returns
+    ``(prob, res, rep, steps, coupling)``."""
+    name = f"damped-P5 chain K={periods}"
+    if guess is not None:
+        gp, gr = guess
+        return (*solve_chain_problem(s, dataclasses.replace(gp, e_final_J_kg=float(e_f)), guess=(gr.x, gr.y, gr.p),
+                                     sinks=sinks, name=name, log=log), None)
+    per_range = None if range_m is None else range_m / periods
+    prob1, res1, rep1, steps = _one_period(s, e_f, per_range, sinks=sinks, log=log)
+    if periods == 1 or rep1 is None or "checks" not in rep1:
+        return prob1, res1, rep1, steps, None
+    cp = couple_periods(prob1, res1, periods, sinks=sinks, log=log, name=f"{name} coupling")
+    coupling = dict(success=cp["success"], message=cp["message"], solves=cp["solves"], dropped=cp["dropped"])
+    if not cp["success"]:
+        return cp["prob"], _Failed(cp["message"]), None, steps, coupling
+    r = cp["result"]
+    prob, res, rep, more = solve_chain_problem(s, cp["prob"], guess=(r.x, r.y, r.p), sinks=sinks, name=name, log=log)
+    return prob, res, rep, steps + more, coupling
+
+
+class _Failed:
+    """Stands in for an engine result where a continuation failed before the last solve."""
+
+    success = False
+    niter = 0
+
+    def __init__(self, message):
+        self.message = message
+
+
 def solve_chain(periods: int, phi: float | None = None, range_m: float | None = None, cfg: ModelConfig | None = None,
                 setup=None, sinks=None, log=None, fixed_point: int = 3, baselines: bool = True):
     """K damped periods, the ratio matched at every cycle boundary (:class:`DampedResult`).
 
     Total drawdown ``phi`` times the one-period glide loss, or (None) down to the energy of steady
     cruise at the chain's range-mean Mach number (fixed point, ``fixed_point`` solves at most).
+    K > 1 from K copies of one period (:func:`_chain_at`; key ``coupling``: the continuation's
+    solves and the arcs it merged away), later fixed-point targets from the chain before.
     """
     check_range("periods", periods, 1, None)
     t0 = time.perf_counter()
@@ -167,20 +225,22 @@ def solve_chain(periods: int, phi: float | None = None, range_m: float | None = 
         targets = [s.e0_J_kg - phi * s.delta_e_glide_J_kg]
     else:
         targets = [steady_energy_J_kg(14.8, s.cfg, s.x0[3])]
-    guess, out = None, None
+    guess, out, coupling = None, None, None
     for it in range(1 if phi is not None else fixed_point):
-        prob = chain_problem(s, periods, targets[-1], range_m=range_m)
-        prob, res, rep, steps = solve_chain_problem(s, prob, guess=guess, sinks=sinks,
-                                                    name=f"damped-P5 chain K={periods}", log=log)
+        prob, res, rep, steps, cp = _chain_at(s, periods, targets[-1], range_m, guess, sinks=sinks, log=log)
+        coupling = cp if cp is not None else coupling
         out = new_result(drawdown=None if phi is None else float(phi),
                          **result_fields(s, prob, res, rep, steps))
         if not out["success"] or phi is not None:
             break
+        guess = (prob, res)
         target = steady_energy_J_kg(out["mean_mach"], s.cfg, s.x0[3])
         out["family"] = dict(steady_energy_targets_J_kg=targets + [target])
         if abs(target - targets[-1]) <= 1e-6 * target:
             break
         targets.append(target)
+    if coupling is not None:
+        out["coupling"] = coupling
     _savings(out, s, chain_problem(s, periods, targets[-1], range_m=range_m).ocp)
     if baselines:
         add_baselines(out, s, prob, _restart_guess(out), sinks=sinks, log=log)

@@ -38,6 +38,15 @@ interior conditions become (1 - t) psi_k + t mu_k = 0, the terminal ratio condit
 (1 - t) psi_end + t T = 0 with T the transversality condition of a free split of e_f into
 K.E. and P.E. (lam~_(h,V) parallel to grad e), a prescribed gamma likewise with lam_gamma.
 At t = 1 only e(r_end) = e_f remains: the minimum-fuel transfer over the same range.
+
+**Coupling homotopy** (``couple`` u in [0, 1], a seed for K > 1): at every cycle boundary the
+next period starts from (1 - u) x0 + u x(r_k-), and the four costate rows become
+u (chain row) + (1 - u) (own row), the own rows being this period's end conditions of a single
+period, e(r_k-) = e_f, -lam_gamma(r_k-) = 0, -lam_m(r_k-) = 0, and -mu_k dpsi_k/dV~ = 0 (signs
+and factor chosen so that no unknown's coefficient passes through zero on the way: mu_k's
+in the lam_V row stays -dpsi_k/dV~, lam_gamma(r_k-)'s and lam_m(r_k-)'s stay -1).  At u = 0 the chain
+is K independent copies of one period from x0 to e_f (so K copies of the one-period solution
+solve it exactly); at u = 1 it is the chain.
 """
 from __future__ import annotations
 
@@ -81,6 +90,9 @@ class ChainProblem:
     total_range_m : float
     relax : float
         0: the chain; 1: the unconstrained problem (only e_f prescribed).
+    couple : float
+        1: the chain; 0: K independent periods, each from ``x0`` to the end conditions of one
+        period (module docstring, "Coupling homotopy"); in between, the blend.
     """
 
     ocp: CruiseOCP
@@ -92,6 +104,7 @@ class ChainProblem:
     period_lengths_m: tuple | None
     total_range_m: float
     relax: float = 0.0
+    couple: float = 1.0
 
     def __post_init__(self):
         if len(self.throttles) != len(self.period_of_arc) or not self.throttles:
@@ -237,12 +250,23 @@ class ChainProblem:
         sw = [j for j in range(A - 1) if junc[j] is None]
         cb = [j for j in range(A - 1) if junc[j] is not None]
         mu = p[A:]
+        u = self.couple
+        jump_dir = self.grad_psi
         for j in range(A - 1):
-            rows += [Ya[j + 1, i] - Yb[j, i] for i in range(4)]
             jump = np.zeros((4,) + ya.shape[1:])
             if junc[j] is not None:
-                jump[:2] = mu[junc[j] - 1] * self.grad_psi(Yb[j])
-            rows += [Ya[j + 1, 4 + i] - Yb[j, 4 + i] - jump[i] for i in range(4)]
+                jump[:2] = mu[junc[j] - 1] * jump_dir(Yb[j])
+            chain = [Ya[j + 1, 4 + i] - Yb[j, 4 + i] - jump[i] for i in range(4)]
+            if junc[j] is None or u == 1.0:
+                rows += [Ya[j + 1, i] - Yb[j, i] for i in range(4)] + chain
+                continue
+            # coupling homotopy: the next period starts from a blend of x0 and this period's end;
+            # the costate rows blend into this period's own end conditions (energy, lam_gamma,
+            # lam_m) and mu = 0
+            rows += [Ya[j + 1, i] - ((1.0 - u) * x0s[i] + u * Yb[j, i]) for i in range(4)]
+            m_k = mu[junc[j] - 1]
+            own = [self.energy_residual(Yb[j]), -m_k * jump_dir(Yb[j])[1], -Yb[j, 6], -Yb[j, 7]]
+            rows += [u * c + (1.0 - u) * d for c, d in zip(chain, own)]
         for j in range(A):
             rows += [Ya[j, 8], Ya[j, 9]]
         c = ya.shape[1]

@@ -36,7 +36,8 @@ from .ocp import CruiseOCP
 from .routes import case_setup
 
 __all__ = ["DampedSetup", "damped_setup", "end_state", "chain_problem", "seed_guess", "arcs_from_switching",
-           "solve_chain_problem", "status_of", "arcs_without_negative"]
+           "solve_chain_problem", "status_of", "arcs_without_negative", "drop_negative_arcs",
+           "with_arcs"]
 
 
 @dataclass(frozen=True)
@@ -213,18 +214,34 @@ def solve_chain_problem(s: DampedSetup, prob: ChainProblem, guess=None, max_rest
         step["status"] = int(status)
         if status not in (DampedStatus.WRONG_ARC_STRUCTURE, DampedStatus.NEGATIVE_ARC) or attempt == max_restructure:
             return prob, res, rep, steps
-        r, Y = trajectory_of(prob, tr)
         if status == DampedStatus.NEGATIVE_ARC:
-            per_thr, edges, keep = arcs_without_negative(prob, res.p, r)
-            r, Y = r[keep], Y[:, keep]
+            prob, x, y, p = drop_negative_arcs(prob, res, tr)
         else:
+            r, Y = trajectory_of(prob, tr)
             per_thr, edges = arcs_from_switching(prob, rep)
-        prob = dataclasses.replace(prob, throttles=tuple(v for q in per_thr for v in q),
-                                   period_of_arc=tuple(k for k, q in enumerate(per_thr) for _ in q),
-                                   ocp=dataclasses.replace(prob.ocp, throttle=tuple(v for q in per_thr for v in q)))
-        x, y, L = stacked_guess(r, Y, edges, prob.r_ref)
-        p = np.concatenate([L, _mu_guess(prob, rep)])
+            prob = with_arcs(prob, per_thr)
+            x, y, L = stacked_guess(r, Y, edges, prob.r_ref)
+            p = np.concatenate([L, _mu_guess(prob, rep)])
     return prob, res, rep, steps
+
+
+def with_arcs(prob: ChainProblem, per_thr) -> ChainProblem:
+    """``prob`` with the arcs ``per_thr`` (one tuple of throttles per period)."""
+    thr = tuple(float(v) for q in per_thr for v in q)
+    return dataclasses.replace(prob, throttles=thr, period_of_arc=tuple(k for k, q in enumerate(per_thr) for _ in q),
+                               ocp=dataclasses.replace(prob.ocp, throttle=thr))
+
+
+def drop_negative_arcs(prob: ChainProblem, res, tr=None):
+    """The problem and guess (x, y, p) of an engine result ``res`` of ``prob`` with its arcs of
+    negative length merged away (:func:`arcs_without_negative`; ``tr``: its
+    :func:`~.chain_solve.integrate_chain`, integrated here if None); the multipliers kept."""
+    tr = integrate_chain(prob, res.sol(0.0), res.p) if tr is None else tr
+    r, Y = trajectory_of(prob, tr)
+    per_thr, edges, keep = arcs_without_negative(prob, res.p, r)
+    new = with_arcs(prob, per_thr)
+    x, y, L = stacked_guess(r[keep], Y[:, keep], edges, prob.r_ref)
+    return new, x, y, np.concatenate([L, prob.mu(res.p)])
 
 
 def _mu_guess(prob, rep):

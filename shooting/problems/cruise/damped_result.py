@@ -54,7 +54,7 @@ DAMPED_SUMMARY_KEYS = ("case", "status", "success", "message", "drawdown", "peri
                        "range_m", "J_kg_m", "fuel_kg", "energy_corrected_J_kg_m", "J_ss_kg_m", "steady",
                        "savings_pct", "energy_corrected_savings_pct", "mean_mach", "energy", "cycles",
                        "baselines", "checks", "bc_residual_max", "cycle_ratio_residuals", "lengths_m", "mu",
-                       "throttle_arcs", "iterations", "solve_time_s", "route", "family", "histories_max",
+                       "throttle_arcs", "iterations", "solve_time_s", "route", "family", "coupling", "histories_max",
                        "model", "paper")
 
 
@@ -78,7 +78,11 @@ class DampedResult(OptimizeResult):
         ``glide_then_steady`` and ``unconstrained``, each with ``fuel_kg`` and ``status``.
     savings_pct : dict
         1 - fuel / fuel_baseline (%) against each baseline and against steady cruise at the same
-        range-mean Mach (``steady``).
+        range-mean Mach (``steady``), and ``glide_then_steady_with_glide`` (against the
+        variant with a real glide first, None without one).
+    coupling : dict
+        K > 1: the continuation from K copies of one period (``success``, ``message``,
+        ``solves``, ``dropped``: the arcs merged away on the way, one (u, before, after) each).
     histories : dict
         Arrays along the solution (not in the summary).
     """

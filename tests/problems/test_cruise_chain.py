@@ -1,0 +1,65 @@
+"""Multi-period damped chains: the coupling homotopy's start is exact, and a K = 2 chain (solved
+again from its stored restart, tests/problems/data/chain_K2_phi0_restart.json, written from
+``shooting solve --case damped-P5 --periods 2 --drawdown 0``) holds every cycle-boundary condition
+to 1e-9.  The continuation itself (about 3 minutes for K = 2) runs in the main job."""
+import dataclasses
+import json
+import os
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from shooting.problems.cruise.chain_coupling import copies_guess
+from shooting.problems.cruise.damped import chain_problem, damped_setup, solve_chain_problem
+from shooting.problems.cruise.damped_result import DampedStatus
+
+DATA = os.path.join(os.path.dirname(__file__), "data")
+
+
+def _load(name):
+    with open(os.path.join(DATA, name)) as f:
+        rs = json.load(f)
+    return rs, tuple(np.asarray(rs[k], float) for k in ("x", "y", "p"))
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return damped_setup()
+
+
+@pytest.mark.parametrize("K", [2, 3])
+def test_copies_solve_the_uncoupled_chain_exactly(setup, K):
+    rs, (x, y, p) = _load("damped_phi0_restart.json")
+    prob1 = chain_problem(setup, 1, setup.e0_J_kg, per_period=tuple(rs["throttles"]))
+    res1 = SimpleNamespace(x=x, y=y, p=p)
+    assert np.max(np.abs(prob1.bc(y[:, 0], y[:, -1], p))) < 1e-9  # the stored period itself
+    prob, xs, ys, ps = copies_guess(prob1, res1, K)
+    assert prob.K == K and prob.couple == 0.0 and prob.A == K * prob1.A and ps.size == prob.k
+    assert prob.total_range_m == pytest.approx(K * prob1.total_range_m)
+    assert np.max(np.abs(prob.bc(ys[:, 0], ys[:, -1], ps))) < 1e-9
+    coupled = dataclasses.replace(prob, couple=1.0)
+    assert np.max(np.abs(coupled.bc(ys[:, 0], ys[:, -1], ps))) > 1e-2  # the copies are not a chain
+
+
+def test_two_period_chain_holds_its_cycle_conditions(setup):
+    rs, guess = _load("chain_K2_phi0_restart.json")
+    thr, per = rs["throttles"], rs["period_of_arc"]
+    per_period = [tuple(t for t, k in zip(thr, per) if k == kk) for kk in range(max(per) + 1)]
+    prob = chain_problem(setup, 2, setup.e0_J_kg, per_period=per_period)
+    prob, res, rep, steps = solve_chain_problem(setup, prob, guess=guess, max_restructure=0)
+    assert res.success and res.niter <= 3
+    assert rep["checks"]["passed"] and rep["checks"]["switching_sign_ok"]
+    assert rep["bc_residual_max"] < 1e-9
+    assert max(abs(v) for v in rep["cycle_ratio_residuals"]) < 1e-9
+    c1, c2 = rep["cycles"]
+    for c in (c1, c2):
+        assert c["ke_pe_end"] == pytest.approx(c["ke_pe_start"], rel=1e-9)
+    assert c1["r_end_m"] == pytest.approx(c2["r_start_m"]) == pytest.approx(setup.r_f_m, rel=1e-12)
+    assert c2["specific_energy_end_J_kg"] == pytest.approx(setup.e0_J_kg, rel=1e-9)
+    assert abs(rep["mu"][0]) > 1e-3  # the interior condition is active: the costates jump
+    assert min(rep["lengths_m"]) > 0.0
+    assert rep["fuel_kg"] == pytest.approx(rs["fuel_kg"], rel=1e-6)
+    from shooting.problems.cruise.damped import status_of
+
+    assert status_of(rep)[0] == DampedStatus.OPTIMAL
