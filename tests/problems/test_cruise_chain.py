@@ -63,3 +63,23 @@ def test_two_period_chain_holds_its_cycle_conditions(setup):
     from shooting.problems.cruise.damped import status_of
 
     assert status_of(rep)[0] == DampedStatus.OPTIMAL
+
+
+def test_assembled_blocks_match_central_differences(setup, monkeypatch):
+    """The chain's Jacobian blocks from :mod:`~shooting.problems.cruise.jacobian` agree with central
+    differences of the right-hand side, and f is the right-hand side bit for bit."""
+    from shooting.problems.cruise import chain as ch
+
+    rs, (x, y, p) = _load("chain_K2_phi0_restart.json")
+    thr, per = rs["throttles"], rs["period_of_arc"]
+    prob = chain_problem(setup, 2, setup.e0_J_kg,
+                         per_period=[tuple(t for t, k in zip(thr, per) if k == kk) for kk in range(2)])
+    monkeypatch.setattr(ch, "CHAIN_JACOBIAN", "fd")
+    f0, J0, P0 = prob.f_and_jac(x, y, p)
+    monkeypatch.setattr(ch, "CHAIN_JACOBIAN", "assembled")
+    f, J, P = prob.f_and_jac(x, y, p)
+    assert np.array_equal(f, prob.fun(x, y, p))
+    scale = np.maximum(np.abs(J0).max(axis=1, keepdims=True), 1e-12)
+    assert np.max(np.abs(J - J0) / scale) < 1e-6
+    assert np.abs(J0).max() > 1.0
+    np.testing.assert_allclose(P, P0, rtol=0, atol=1e-12 * np.abs(P0).max())

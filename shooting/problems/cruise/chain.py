@@ -65,6 +65,9 @@ NY = 10
 #: the range scale of the damped problems: the P5 period (Table 5), m
 R_REF_DAMPED_M = 1_263_807.0
 _FD = np.finfo(float).eps ** (1.0 / 3.0)
+#: how the arcs' 10 x 10 Jacobian blocks are formed: "assembled" (:mod:`.jacobian`) or "fd"
+#: (central differences, the former way; side-by-side benchmarks)
+CHAIN_JACOBIAN = "assembled"
 
 
 @dataclass(frozen=True)
@@ -170,12 +173,16 @@ class ChainProblem:
         scale = np.repeat(np.asarray(p[: self.A], float), Y.shape[1])
         return self._stack(F * scale, Y.shape[1])
 
-    def f_and_jac(self, x, Y, p):
-        """``(f (n, m), df_dy (n, n, m), df_dp (n, k, m))``; df_dy block diagonal, each 10 x 10
-        block by central differences of the arc's right-hand side."""
-        Y = np.asarray(Y, float)
-        m = Y.shape[1]
-        cols, s = self._columns(Y)
+    def block_jacobian(self, cols, s):
+        """F (NY, c) and dF/dY (NY, NY, c) of the arcs' right-hand side at columns ``cols``
+        (NY, c) of throttles ``s`` (c,): assembled from first derivatives
+        (:func:`~.jacobian.rhs_and_jacobian`, one alpha* solve per column) when
+        :data:`CHAIN_JACOBIAN` is "assembled", else central differences over 2 NY + 1 columns."""
+        if CHAIN_JACOBIAN == "assembled":
+            from .jacobian import rhs_and_jacobian
+
+            F, J, _ = rhs_and_jacobian(self.ocp, cols, s, np.zeros(0))
+            return F, J
         c = cols.shape[1]
         d = _FD * np.maximum(1.0, np.abs(cols))
         yb = np.repeat(cols[:, None, :], 2 * NY + 1, axis=1)
@@ -184,8 +191,15 @@ class ChainProblem:
         yb[i, 1 + NY + i, :] -= d
         dd = yb[i, 1 + i, :] - yb[i, 1 + NY + i, :]
         Fb = self.ocp.rhs(yb.reshape(NY, -1), np.tile(s, 2 * NY + 1), np.zeros(0)).reshape(NY, 2 * NY + 1, c)
-        F = Fb[:, 0, :]
-        Jc = (Fb[:, 1:NY + 1, :] - Fb[:, NY + 1:, :]) / dd[None, :, :]  # (NY, NY, A m)
+        return Fb[:, 0, :], (Fb[:, 1:NY + 1, :] - Fb[:, NY + 1:, :]) / dd[None, :, :]
+
+    def f_and_jac(self, x, Y, p):
+        """``(f (n, m), df_dy (n, n, m), df_dp (n, k, m))``; df_dy block diagonal, one 10 x 10
+        block per arc (:meth:`block_jacobian`)."""
+        Y = np.asarray(Y, float)
+        m = Y.shape[1]
+        cols, s = self._columns(Y)
+        F, Jc = self.block_jacobian(cols, s)  # (NY, A m), (NY, NY, A m)
         L = np.asarray(p[: self.A], float)
         Jc = Jc.reshape(NY, NY, self.A, m) * L[None, None, :, None]
         Fa = F.reshape(NY, self.A, m)
