@@ -15,6 +15,7 @@ the exit code; the others still run.
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
 import sys
@@ -128,6 +129,23 @@ def stage_damped(out_dir, cfg, progress):
     return md, [r.summary() for r in fam]
 
 
+def stage_chains(out_dir, cfg, progress):
+    """K = 1 .. 4 damped periods at zero total drawdown with both baselines
+    (:mod:`shooting.study.chains`), one task per K, logged as ``chain-K<K>``; table and figure."""
+    from . import chains as chn
+
+    logs = functools.partial(_log_context, out_dir)
+    rows = chn.run_chains(cfg, log_context=logs, progress=bool(progress))
+    os.makedirs(os.path.join(out_dir, "chains"), exist_ok=True)
+    fig = chn.chains_figure(rows, os.path.join(out_dir, "chains", "chains.png"))
+    with open(os.path.join(out_dir, "chains", "chains.json"), "w") as f:
+        f.write(dumps(rows, indent=1))
+    md = chn.format_chains(rows)
+    if fig:
+        md += "\n\n![chains](chains/chains.png)\n\nFiles: `chains/` (JSON, figure). Method: `docs/damped.md`."
+    return md, [{k: v for k, v in r.items() if k != "profile"} for r in rows]
+
+
 #: the small sweep of the ``sweep`` stage: periodic-P1 around its own level (mean Mach +-0.1, r_f +-10 %)
 SWEEP_CASE, SWEEP_DELTAS = "periodic-P1", dict(mean_mach=(-0.1, 0.0, 0.1), range_factor=(0.9, 1.0, 1.1))
 
@@ -156,7 +174,7 @@ def stage_sweep(out_dir, cfg, progress):
 
 
 STAGES = {"steady": stage_steady, "table2": stage_table2, "table5": stage_table5, "exact": stage_exact,
-          "damped": stage_damped, "sweep": stage_sweep}
+          "damped": stage_damped, "chains": stage_chains, "sweep": stage_sweep}
 
 AUDIT = """\
 ## Audit of the paper's claims
