@@ -13,11 +13,33 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 from scipy.linalg import lapack
 
-__all__ = ["LinearSolver", "DenseLU", "factored", "singular_below", "DENSE_MAX"]
+__all__ = ["LinearSolver", "DenseLU", "DenseJacobian", "factored", "singular_below", "DENSE_MAX"]
 
 #: largest system (unknowns) factored dense; above it the sparse LU is faster (and dense
 #: LU time grows as N^3: 120 unknowns ~0.7 ms dense against ~3 ms sparse, 300 about even)
+#: (the shooting Jacobian of such a system is assembled dense too, :class:`DenseJacobian`)
 DENSE_MAX = 150
+
+
+class DenseJacobian(np.ndarray):
+    """A shooting Jacobian of at most :data:`DENSE_MAX` unknowns, assembled dense.
+
+    A plain ``(N, N)`` float array that also answers the one method of the sparse
+    matrices its callers use, ``toarray()``; the results of arithmetic on it are
+    plain arrays (so the type does not spread into steps and iterates).
+    """
+
+    def toarray(self):
+        return np.asarray(self)
+
+    def __array_wrap__(self, arr, context=None, return_scalar=False):
+        arr = np.asarray(arr)
+        return arr[()] if return_scalar else arr
+
+
+def jacobian_values(J):
+    """The stored values of a shooting Jacobian (sparse: its ``data``; dense: the array)."""
+    return J.data if sp.issparse(J) else np.asarray(J)
 
 
 class DenseLU:
@@ -34,7 +56,7 @@ class DenseLU:
 
     def __init__(self, J, rcond_min=1e-14):
         self.J = J
-        self.A = J.toarray() if sp.issparse(J) else np.array(J, dtype=float)
+        self.A = J.toarray() if sp.issparse(J) else np.asarray(J, dtype=float)  # getrf copies
         self.singular, self.rcond = True, 0.0
         lu, piv, info = lapack.dgetrf(self.A)
         self.lu = (lu, piv)

@@ -121,15 +121,27 @@ def fd_jacobian(call, x, y, p, arc, p_free):
     """
     n, M = y.shape
     d = FD_STEP * np.maximum(1.0, np.abs(y))  # (n, M)
-    yb = np.empty((n, 2 * n + 1, M))
+    c = 2 * n + 1
+    # the columns (n, c, M) live at the start of one buffer with room for two strided views:
+    # yb[i, 1 + i, :] (the "+" columns) and yb[i, 1 + n + i, :] (the "-" columns) are rows of
+    # stride (c + 1) M, so the steps are added by plain slicing instead of fancy indexing
+    buf = np.empty((n + 1) * M + n * (c + 1) * M)
+    yb = buf[:n * c * M].reshape(n, c, M)
     yb[:] = y[:, None, :]
-    i = np.arange(n)
-    yb[i, 1 + i, :] += d
-    yb[i, 1 + n + i, :] -= d
-    dd = yb[i, 1 + i, :] - yb[i, 1 + n + i, :]  # exactly representable steps, (n, M)
-    xb = np.broadcast_to(x, (2 * n + 1, M)).reshape(-1)
-    ab = np.broadcast_to(arc, (2 * n + 1, M)).reshape(-1) if arc is not None else None
-    fb = np.asarray(call(xb, yb.reshape(n, -1), p, ab), float).reshape(n, 2 * n + 1, M)
+    plus = buf[M:M + n * (c + 1) * M].reshape(n, (c + 1) * M)[:, :M]
+    minus = buf[(n + 1) * M:].reshape(n, (c + 1) * M)[:, :M]
+    plus += d
+    minus -= d
+    dd = plus - minus  # exactly representable steps, (n, M)
+    xb = np.empty((c, M))
+    xb[:] = x
+    xb = xb.reshape(-1)
+    ab = None
+    if arc is not None:
+        ab = np.empty((c, M), dtype=np.asarray(arc).dtype)
+        ab[:] = arc
+        ab = ab.reshape(-1)
+    fb = np.asarray(call(xb, yb.reshape(n, -1), p, ab), float).reshape(n, c, M)
     f = fb[:, 0, :]
     dfdy = (fb[:, 1:n + 1, :] - fb[:, n + 1:, :]) / dd[None, :, :]
     dfdp = np.zeros((n, np.size(p), M))

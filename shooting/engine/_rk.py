@@ -169,10 +169,11 @@ def initial_steps(rhs, z0, k0, n_err, rtol, atol, exponent=1.0 / 8.0):
 
 def _error_norm(K, dtau, y_old, y_new, n_err, rtol, atol):
     """DOP853 error estimate per segment (Hairer's 5(3) blend), (M,)."""
-    Ky = K[:, :, :n_err]
+    na = K.shape[1]
+    Ky = K[:, :, :n_err].reshape(K.shape[0], na * n_err)  # one copy of the state parts
     scale = atol + np.maximum(np.abs(y_old), np.abs(y_new)) * rtol
-    e5 = np.tensordot(_E5, Ky, axes=1) / scale
-    e3 = np.tensordot(_E3, Ky, axes=1) / scale
+    e5 = np.dot(_E5, Ky).reshape(na, n_err) / scale  # = tensordot(_E5, K[..., :n_err], 1), bit for bit
+    e3 = np.dot(_E3, Ky).reshape(na, n_err) / scale
     e5n = np.sum(e5 * e5, axis=1)
     e3n = np.sum(e3 * e3, axis=1)
     denom = e5n + 0.01 * e3n

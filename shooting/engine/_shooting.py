@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from . import _implicit, _pins, _rk
+from . import _implicit, _linear, _pins, _rk
 from ._integrators import INTEGRATORS, IntegratorChoice, auto_flow
 from ._model import UserFunctionError
 
@@ -152,6 +152,8 @@ class Evaluation:
     x: np.ndarray | None = None  # node positions
     integrator: str = "dop853"  # the method of ``kept``: "dop853", "radau" or "mixed"
     n_explicit_kept: int | None = None  # "mixed": kept[:n_explicit_kept] are DOP853 steps
+    dense: object = None  # Shooting.dense_output of this evaluation, once built
+    rms: tuple | None = None  # (x, p, rms_residuals) once computed (solver._rms_of)
 
     @property
     def ok(self):
@@ -221,7 +223,11 @@ class Shooting:
         n = self.n
         model = self.model
         hc = h[:, None]
-        def sub(idx):  # the segments being evaluated
+        M = a.size
+
+        def sub(idx):  # the segments being evaluated (all of them: no copies)
+            if idx.size == M:
+                return a, h, hc, arc
             return a[idx], h[idx], hc[idx], arc[idx]
 
         if not sens:
@@ -239,8 +245,8 @@ class Shooting:
             dS = J @ S
             dS[:, :, n:] += Jp
             out = np.empty_like(Z)
-            out[:, :n] = f.T * hci
-            out[:, n:] = dS.reshape(Mi, n * c) * hci
+            np.multiply(f.T, hci, out=out[:, :n])
+            np.multiply(dS.reshape(Mi, n * c), hci, out=out[:, n:])
             return out
         return rhs
 
@@ -345,7 +351,7 @@ class Shooting:
             if self.geom.n_switch:
                 G += self._switch_sensitivity(Y, p, x, phi, Phi)
             ev.J = self._assemble(Phi, G, Y, p, ys, ev.bcres)
-            if not np.all(np.isfinite(ev.J.data)):
+            if not np.all(np.isfinite(_linear.jacobian_values(ev.J))):
                 ev.failure = "nonfinite"
 
     def _switch_sensitivity(self, Y, p, x, phi, Phi):
@@ -391,6 +397,8 @@ class Shooting:
         dya, dyb, dys, dp = self.bc.jac(Y[:, 0], Y[:, -1], p, ys, r0)
         if self.pin_boundary:
             self.pins = _pins.pins_of(self.n, self.m, dya, dyb, dys, dp)
+        if N <= _linear.DENSE_MAX:  # factored dense: assembled dense, no sparse pattern
+            return self._assemble_dense(Phi, G, dya, dyb, dys, dp)
         bc_blocks = [dya, dyb] + [dys[:, :, j] for j in range(self.geom.n_switch)] + [dp]
         data = np.concatenate([Phi.ravel(), np.full((m - 1) * n, -1.0), G.ravel(),
                                np.concatenate(bc_blocks, axis=1).ravel()])
@@ -398,9 +406,33 @@ class Shooting:
         vals = np.bincount(slot, weights=data[order], minlength=nnz)
         return sp.csc_matrix((vals, indices, indptr), shape=(N, N))
 
+    def _assemble_dense(self, Phi, G, dya, dyb, dys, dp):
+        """The Jacobian of :meth:`_assemble` as a dense :class:`~._linear.DenseJacobian`: the
+        same entries (boundary blocks on a shared column summed, as the sparse assembly does)."""
+        n, k, m = self.n, self.k, self.m
+        M, N = m - 1, n * m + k
+        J = np.zeros((N, N))
+        i = np.arange(M)
+        J[:n * M, :n * M].reshape(M, n, M, n)[i, :, i, :] = Phi  # the diagonal blocks Phi_i
+        J.reshape(-1)[n + np.arange(n * M) * (N + 1)] = -1.0  # -I right of them
+        J[:n * M, n * m:] = G.reshape(n * M, k)
+        B = J[n * M:]
+        B[:, :n] += dya
+        B[:, n * (m - 1):n * m] += dyb
+        for j, node in enumerate(self.geom.switch_nodes):
+            B[:, n * node:n * (node + 1)] += dys[:, :, j]
+        B[:, n * m:] += dp
+        return J.view(_linear.DenseJacobian)
+
     # -- dense output -----------------------------------------------------
     def dense_output(self, ev):
-        """:class:`~shooting.engine._rk.DenseSegments` of a successful evaluation (3 stage calls)."""
+        """:class:`~shooting.engine._rk.DenseSegments` of a successful evaluation (3 stage calls;
+        built once per evaluation, then ``ev.dense``)."""
+        if ev.dense is None:
+            ev.dense = self._dense_output(ev)
+        return ev.dense
+
+    def _dense_output(self, ev):
         _, p = self.unpack(ev.z)
         x = ev.x
         a, h, arc = x[:-1], np.diff(x), self.geom.seg_arc

@@ -66,12 +66,13 @@ def singular_term(fun, fun_jac, term, k):
 
     def fun_s(x, y, *rest):
         f = np.asarray(fun(x, y, *rest))
-        x = np.asarray(x)
-        at_a = x == a
+        xa = np.asarray(x) - a  # zero exactly where x == a
+        if xa.all():  # no column at x = a (all but the first stage of the first segment)
+            return f + (S @ y) / xa
+        at_a = xa == 0
         with np.errstate(divide="ignore", invalid="ignore"):
-            out = f + (S @ y) / np.where(at_a, 1.0, x - a)
-        if np.any(at_a):
-            out[:, at_a] = D @ f[:, at_a]
+            out = f + (S @ y) / np.where(at_a, 1.0, xa)
+        out[:, at_a] = D @ f[:, at_a]
         return out
 
     if fun_jac is None:

@@ -379,7 +379,7 @@ def _rms_of_outcome(out):
     sol = _dense_output(sh, ev, x, None)
     if sol is None:
         return None
-    return _rms_of(sol, sh.model, x, p, sh.geom.seg_arc)
+    return _rms_of(sol, sh.model, x, p, sh.geom.seg_arc, ev)
 
 
 def _solve_once(sh, z0, settings, record):
@@ -425,12 +425,23 @@ def _interval_rhs(model, p, seg_arc):
     return rhs
 
 
-def _rms_of(sol, model, x, p, seg_arc):
-    """scipy's ``rms_residuals`` of the dense output (m - 1,); NaN where ``fun`` fails there."""
+def _rms_of(sol, model, x, p, seg_arc, ev=None):
+    """scipy's ``rms_residuals`` of the dense output (m - 1,); NaN where ``fun`` fails there.
+
+    ``ev``: the evaluation whose dense output ``sol`` is; the result is kept in ``ev.rms``
+    and reused for the same nodes and parameters (the accuracy check of :func:`_solve`
+    and the result ask for the same numbers).
+    """
+    if ev is not None and ev.rms is not None and np.array_equal(ev.rms[0], x) and \
+            np.array_equal(ev.rms[1], p):
+        return ev.rms[2].copy()
     try:
-        return rms_residuals(sol, _interval_rhs(model, p, seg_arc), x)
+        rms = rms_residuals(sol, _interval_rhs(model, p, seg_arc), x)
     except UserFunctionError:
-        return np.full(x.size - 1, np.nan)
+        rms = np.full(x.size - 1, np.nan)
+    if ev is not None:
+        ev.rms = (np.array(x, copy=True), np.array(p, copy=True), rms.copy())
+    return rms
 
 
 def _node_interpolant(x, Y, yp):
@@ -472,7 +483,8 @@ def _result_of(out, record, model):
         message=message_for(status, out.detail), success=status == Status.CONVERGED, niter=out.niter,
         nfev=record.count, njev=sum(h["jacobian"] for h in record.history), nfun=model.ncalls,
         residual_norm=nr, continuity_norm=nc, boundary_norm=nb, history=record.history,
-        status_name=STATUS_NAMES[status], rms_residuals=_rms_of(sol, model, x, p, sh.geom.seg_arc),
+        status_name=STATUS_NAMES[status], rms_residuals=_rms_of(sol, model, x, p, sh.geom.seg_arc,
+                                                                ev if isinstance(sol, DenseSolution) else None),
         max_bc_residual=float(np.abs(ev.bcres).max()) if ev.bcres is not None and ev.bcres.size else
         (0.0 if ev.bcres is not None else float("nan")),
     )
