@@ -169,6 +169,19 @@ class RerunSink(FileSink):
             return rr.TimeColumn(tl, duration=x)
         return rr.TimeColumn(tl, sequence=np.arange(x.size, dtype=np.int64))
 
+    def _states_index(self, states: dict, index: rr.TimeColumn) -> rr.TimeColumn:
+        """The index of the states group: the physical one if the states lie on the same points,
+        else their own (e.g. a chain's stacked arcs, (n arcs, m) states against n m physical
+        points), without changing the run's timeline."""
+        if np.size(states["x"]) == len(index.times):
+            return index
+        run = self._runs[-1]
+        keep = run.get("timeline")
+        own = self._index({k: v for k, v in states.items() if k != RANGE_KEY or np.size(v) == np.size(states["x"])},
+                          None)
+        run["timeline"] = keep
+        return own
+
     def _series(self, states: dict) -> list[tuple[str, np.ndarray]]:
         """``(name, values)`` for each state and further named ``(K,)`` array of a trajectory."""
         x = np.asarray(states["x"], dtype=float).ravel()
@@ -207,7 +220,7 @@ class RerunSink(FileSink):
             self._send("trajectory", [(k, np.asarray(v, float)) for k, v in physical.items()
                                       if k != key], index, leaf)
             if states is not None and leaf == "final":
-                self._send("states", self._series(states), index, leaf)
+                self._send("states", self._series(states), self._states_index(states, index), leaf)
         else:
             self._send("trajectory", self._series(states), index, leaf)
 

@@ -152,3 +152,26 @@ def test_blueprint_opens_on_range_with_a_tab_per_run(tmp_path):
     assert inner[0].startswith("Trajectory (timeline: range_mm)") and "Convergence (timeline: iteration)" in inner
     chunks = _chunks(path)
     assert "/duffing_demo_2/convergence" in chunks and "/duffing_demo/counts" not in chunks
+
+
+def test_states_on_other_points_than_the_physical_trajectory(tmp_path, recwarn):
+    """A chain logs its stacked arcs' states (n arcs, m) beside a physical trajectory over all
+    arcs (n m points): the states get their own index, nothing is dropped or warned about."""
+    path = tmp_path / "stacked.rrd"
+    sigma = np.linspace(0.0, 1.0, 6)
+    y = np.vstack([np.sin(sigma), np.cos(sigma), sigma, 2 * sigma])  # two arcs of two states, stacked
+    r_km = np.concatenate([400.0 * sigma, 400.0 + 600.0 * sigma])  # 12 physical points
+    sink = RerunSink(path)
+    sink.start({"solver": "s", "problem": {"name": "stacked"}, "state_names": ["a0", "a1", "b0", "b1"],
+                "x_name": "sigma (fraction of each arc)"})
+    sink.iterate({"iteration": 0, "residual_norm": 1.0})
+    sink.finish({"status": 0, "success": True, "message": "ok", "niter": 1,
+                 "trajectory": {"x": sigma, "y": y},
+                 "physical": {"range_km": r_km, "mach": 15.0 + 0.0 * r_km}})
+    assert sink._runs[-1]["timeline"] == "range_mm" or sink._runs[-1]["timeline"].startswith("range")
+    assert not [w for w in recwarn.list if "send_columns" in str(w.message)]
+    chunks = _chunks(path)
+    mach = np.array([v[0] for v in _column(chunks["/stacked/trajectory/mach/final"], "Scalars:scalars")])
+    assert mach.size == 12
+    b1 = np.array([v[0] for v in _column(chunks["/stacked/states/b1/final"], "Scalars:scalars")])
+    assert np.array_equal(np.sort(b1), np.sort(2 * sigma))
