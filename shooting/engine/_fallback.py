@@ -17,7 +17,7 @@ from ._root import root_solve
 from ._switching import arcs_ordered
 
 __all__ = ["FALLBACK_STATUSES", "FALLBACK_REFINE", "FALLBACK_RTOL", "FALLBACK_MAX_UNKNOWNS",
-           "fallback_methods", "should_fall_back", "uniform_reseed", "fallback_solve"]
+           "fallback_applies", "fallback_methods", "should_fall_back", "uniform_reseed", "fallback_solve"]
 
 #: statuses of the default method after which the fallback runs (the integration failures
 #: INTEGRATION_FAILED and NONFINITE only after iterating: ``AFTER_ITERATING``)
@@ -71,11 +71,21 @@ def uniform_reseed(sh, z, refine):
     return new, zn
 
 
+def _node_cap(sh0, opts):
+    """The most nodes of a fallback system (``max_nodes``, ``FALLBACK_MAX_UNKNOWNS``)."""
+    return min(opts.max_nodes, (FALLBACK_MAX_UNKNOWNS - sh0.k) // max(sh0.n, 1))
+
+
+def fallback_applies(sh0, opts):
+    """Whether the fallback can run on the given nodes of ``sh0`` (not too many unknowns)."""
+    return _node_cap(sh0, opts) >= sh0.m
+
+
 def _pieces(sh0, opts, record):
     """Pieces per given segment (``FALLBACK_REFINE`` or fewer), or None when the given
     nodes alone exceed ``FALLBACK_MAX_UNKNOWNS``."""
     n, m = sh0.n, sh0.m
-    cap = min(opts.max_nodes, (FALLBACK_MAX_UNKNOWNS - sh0.k) // max(n, 1))
+    cap = _node_cap(sh0, opts)
     if cap < m:  # the given nodes alone are too many for a dense root method
         record.log("info", f"fallback skipped: {n * m + sh0.k} unknowns on the given nodes, "
                    f"more than {FALLBACK_MAX_UNKNOWNS} for a dense root method")
@@ -99,7 +109,8 @@ def _attempt(method, shf, zf, loose, lopts, opts, record, limiter, root_options,
     record.log("info", f"fallback {method} converged ({root.niter} iterations, "
                f"{attempt['nfev']} evaluations); Newton polish at rtol {shf.rtol:g}")
     shf.warm = loose.warm
-    pol = _newton.newton(shf, root.z, opts, record, limiter=limiter, log=record.log)
+    popts = _newton.NewtonOptions(**{**opts.__dict__, "handover": False})  # nothing left to hand over to
+    pol = _newton.newton(shf, root.z, popts, record, limiter=limiter, log=record.log)
     attempt["polish"] = {"status": int(pol.status), "niter": int(pol.niter)}
     if pol.status != Status.CONVERGED:
         record.log("info", f"fallback polish: {STATUS_NAMES[pol.status]} ({pol.detail})")

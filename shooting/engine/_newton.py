@@ -54,7 +54,9 @@ class NewtonOptions:
     the monotonicity test; ``placement_*``: node placement for speed;
     ``stall_window``, ``stall_factor``: the trust-region phase has stalled when
     ``|F|`` is above ``stall_factor`` times its value ``stall_window`` steps
-    earlier (0 disables the test).
+    earlier (0 disables the test); ``handover``: when damping fails before any
+    step was accepted from the guess, end with ``NO_PROGRESS`` at once instead of
+    trust-region steps (``solve_bvp`` sets it when a fallback will run).
     """
 
     tol: float = 1e-8
@@ -74,6 +76,7 @@ class NewtonOptions:
     placement_safety: float = 0.5
     stall_window: int = 10
     stall_factor: float = 0.5
+    handover: bool = False
 
 
 def _wnorm(v, w):
@@ -147,6 +150,7 @@ class _Newton:
         self.last_theta = None
         self.radius = None
         self.tr_norms = []  # |F| at the start of each trust-region step since damping failed
+        self.moved = False  # a step was accepted since the (re)start from the guess
 
     # -- helpers -------------------------------------------------------------
     def evaluate(self, z, jac, trial=False):
@@ -205,12 +209,13 @@ class _Newton:
         if self.place:
             z = self.place_for_speed(z)
         self.max_placed = min(self.opts.max_nodes, 4 * self.sh.m)
-        ev = self._evaluate(self.sh, z, True)
+        # self.evaluate (not the bare recorder): the step cap of the first trial comes from here
+        ev = self.evaluate(z, True)
         if ev.ok and self.place:
             m = self.sh.m
             z = self.stragglers(z, ev)  # a segment the placement made too long
             if self.sh.m != m:
-                ev = self._evaluate(self.sh, z, True)
+                ev = self.evaluate(z, True)
         return self.condition_initial(z, ev)
 
     def place_for_speed(self, z):
@@ -248,10 +253,10 @@ class _Newton:
                 if not segs or not self.can_split(len(segs)):
                     return z, ev
                 z = self.split_growth(z, ev, segs)
-                ev = self._evaluate(self.sh, z, True)
+                ev = self.evaluate(z, True)
                 continue
             z = self.split(z, segs, why)
-            ev = self._evaluate(self.sh, z, True)
+            ev = self.evaluate(z, True)
 
     def stragglers(self, z, ev):
         """Split segments that need more integrator steps than the others (lockstep balance)."""
@@ -353,6 +358,12 @@ class _Newton:
             # user's nodes, whose longer segments let the flow itself carry the iterate
             # (nonlinear elimination of the placed nodes; see docs/engine.md, Globalization)
             return self.coarse_restart()
+        if opts.handover and not self.moved:
+            # the Newton direction is useless at the guess itself: the trust region has never
+            # converged from there (it crawls into a local minimum of |F|^2); the fallback's
+            # refined grid is the better bet (docs/engine.md, Globalization)
+            return self.out(Status.NO_PROGRESS, f"damped Newton failed at the initial guess "
+                            f"(lam {lam:.2g}, theta {theta:.3g})", self.z, self.ev)
         # damping failed with a fresh Jacobian: switch to the trust-region mode
         self.log("info", f"iteration {self.niter}: damped Newton failed, trust-region steps")
         self.radius = max(opts.lam_switch * ndz, 1e-3) * np.sqrt(self.z.size)
@@ -408,6 +419,7 @@ class _Newton:
         """
         opts = self.opts
         self.z, self.ev = zt, evt
+        self.moved = True
         self.last_theta = theta if lam == 1.0 else None
         if evt.J is not None:
             self.lam_next = 1.0
@@ -426,6 +438,7 @@ class _Newton:
         self.log("info", f"iteration {self.niter}: damped Newton failed on {self.sh.m} placed nodes, "
                  f"restarting from the guess on the {sh0.m} given nodes")
         self.sh, self.place, self.placed = sh0, False, False
+        self.moved = False
         sh0.warm = None
         z, ev = self.start(z0)
         if isinstance(ev, Outcome):

@@ -57,18 +57,29 @@ class _Residual:
     :func:`is_converged` with them ends scipy's iteration (:class:`_Converged`).
     """
 
+    #: evaluations kept, keyed by the point scipy asked for (``ev.z`` may differ: boundary
+    #: values pinned); MINPACK asks again for ``F`` and ``J`` at points it has seen
+    CACHE = 4
+
     def __init__(self, sh, record, admissible, early_stop=None):
         self.sh, self.record, self.admissible = sh, record, admissible
         self.early_stop = early_stop
         self.ev = self.good = self.ev0 = None
         self.N, self.big = 0, None
+        self.cache = {}  # z.tobytes() -> Evaluation, oldest first
 
     def get(self, z, jac):
-        ev = self.ev
-        if ev is not None and np.array_equal(ev.z, z) and (ev.J is not None or not jac) and ev.ok:
+        z = np.array(z, float)
+        key = z.tobytes()
+        ev = self.cache.get(key)
+        if ev is not None and (ev.J is not None or not jac) and ev.ok:
             return ev
-        ev = self.record(self.sh, np.array(z, float), jac)
+        ev = self.record(self.sh, z, jac)
         self.ev = ev
+        self.cache.pop(key, None)
+        self.cache[key] = ev
+        while len(self.cache) > self.CACHE:
+            del self.cache[next(iter(self.cache))]
         if ev.ok:
             self.good = ev
             if self.early_stop is not None and self.ev0 is not None and \

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _newton
-from ._fallback import fallback_methods, fallback_solve, should_fall_back
+from ._fallback import fallback_applies, fallback_methods, fallback_solve, should_fall_back
 from ._model import BoundaryConditions, UserFunctionError, UserModel
 from ._residuals import rms_residuals
 from ._recording import (SOLVER_NAME, Recorder, abort_record, final_record, options_info,
@@ -385,6 +385,8 @@ def _rms_of_outcome(out):
 def _solve_once(sh, z0, settings, record):
     """Newton (then the fallback when it failed) or a scipy root method: ``(Outcome, fallback info)``."""
     opts = _newton_options(settings)
+    # a fallback will run: damping that fails at the guess itself hands over at once
+    opts.handover = bool(settings.fallback) and settings.refine and fallback_applies(sh, opts)
     limiter = switch_limiter if sh.geom.n_switch else None
     if settings.method != "newton":
         return root_solve(sh, z0, settings.method, opts, record, settings.root_options), None

@@ -213,10 +213,12 @@ def test_fallback_that_fails_reports_the_first_failure():
     # from T0 = 10 neither Newton nor hybr finds the mu = 5 cycle (scipy's solve_bvp neither)
     pr = ex.van_der_pol(5.0, m=20, guess_mu=1.0, period_guess=10.0)
     res = solve_bvp(**pr.args(True), max_iter=10)
-    assert not res.success and res.status == Status.MAX_ITER
+    # damping fails at the guess itself: Newton hands over to the fallback at once
+    assert not res.success and res.status == Status.NO_PROGRESS
+    assert "damped Newton failed at the initial guess" in res.message
     assert res.fallback["success"] is False and res.fallback["attempts"][0]["status"] != 0
     assert "fallback on 115 nodes: hybr" in res.message
-    assert res.x.size < 115 and res.niter == 10  # the result is the default method's last iterate
+    assert res.x.size < 115 and res.niter <= 2  # the result is the default method's last iterate
     assert res.nfev == len(res.history) > sum(h["n_nodes"] == 115 for h in res.history) > 0
 
 

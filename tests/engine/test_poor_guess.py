@@ -33,6 +33,29 @@ def test_van_der_pol_mu5_from_the_mu1_cycle():
     assert res.niter <= 150
 
 
+def test_van_der_pol_mu5_hands_over_at_the_guess():
+    """Damping fails at the guess itself (the Newton step takes T from 7.5 to -18): with a
+    fallback to run, the solve hands over at once instead of crawling in the trust region;
+    its first trial is step-capped like every other; hybr re-uses the evaluations it asks for again."""
+    pr = ex.van_der_pol(5.0, m=20, period_guess=7.5)
+    res = solve_bvp(**pr.args(True))
+    assert res.status == Status.CONVERGED and abs(res.p[0] - VDP5_PERIOD) < 1e-5
+    before = next(i for i, h in enumerate(res.history) if h["n_nodes"] == res.fallback["nodes"])
+    assert before <= 5  # the guess with J and the trials of one damped step
+    assert res.niter <= 100 and res.nfev <= 100
+    # the full Newton step fails fast (step cap of the initial evaluation), not by step-size underflow
+    assert res.history[1]["failure"] in ("max_steps", None)
+    # the fallback never re-integrates a point for its residual alone
+    fb = res.history[before:]
+    assert not any(h["step_norm"] == 0 and not h["jacobian"] for h in fb[1:])
+
+
+def test_van_der_pol_mu5_without_fallback_keeps_the_trust_region():
+    pr = ex.van_der_pol(5.0, m=20, period_guess=7.5)
+    res = solve_bvp(**pr.args(True), fallback=False, max_iter=8)
+    assert res.status == Status.MAX_ITER and res.niter == 8  # trust-region steps, no hand-over
+
+
 def test_kepler_from_a_circle():
     pr = ex.kepler(0.5, m=12)
     res = solve_bvp(**pr.args(True))
