@@ -1,7 +1,7 @@
 """The speed changes of the exact stage, one at a time, side by side in one process.
 
     python runs/bench_exact_changes.py [--out runs/out/bench_exact_changes] [--repeat 1]
-                                       [--solves p1 p2 p1-us1976 p1-floquet]
+                                       [--solves p1 p2 p1-us1976 p1-floquet] [--variants ...]
 
 Variants, each adding one change to the one before (module switches, so that the same process
 runs all of them; the order alternates between rounds, so that a change of the machine's load
@@ -11,18 +11,27 @@ hits every variant):
   "complex"``), the rates of the right-hand side from a second model evaluation
   (``ocp.SHARED_TERMS = False``), the engine's central-difference Jacobian (``shoot.JACOBIAN =
   "engine"``), the mean-Mach steps seeded with the last solution
-  (``continuation.MEAN_MACH_PREDICTOR = "none"``): the code before these changes;
+  (``continuation.MEAN_MACH_PREDICTOR = "none"``), the r_f steps too
+  (``continuation.RANGE_PREDICTOR = "none"``): the code before these changes;
 * ``+alpha``: alpha* iterations in real arithmetic (``ALPHA_NEWTON = "real"``);
 * ``+shared``: one model evaluation per right-hand side (``SHARED_TERMS = True``);
 * ``+jacobian``: the Jacobian of the right-hand side assembled (``JACOBIAN = "assembled"``);
-* ``+secant``: the secant predictor of the mean-Mach continuation (``"secant"``).
+* ``+secant``: the secant predictor of the mean-Mach continuation (``"secant"``);
+* ``+range-secant``: the secant predictor of the r_f continuations, in ln r_f, with the step
+  aimed at the secant zero of R and the free-r_f solve seeded by interpolation
+  (``RANGE_PREDICTOR = "secant"``).
 
 Solves: ``p1`` the seed route of P1; ``p2`` the route of P2 from P1 (model change, re-phasing,
 mean-Mach continuation); ``p1-us1976`` P1's re-solve under the 1976 standard; ``p1-floquet`` the
-assessment and Floquet multipliers of P1 (right-hand side evaluations only).  Per solve and
-variant: seconds, iterations, residual evaluations, Jacobians, status, J; the speed-up of each
-variant against ``before`` and against the variant before it.  Writes
-``bench_exact_changes.json``; prints a Markdown table.  Times only, no assertion.
+assessment and Floquet multipliers of P1 (right-hand side evaluations only); ``p1-free-range``,
+``p2-free-range``, ``p3-free-range`` the free-r_f variants (continuation in r_f from the
+fixed-r_f solution, :func:`~shooting.problems.cruise.solve_free_range`); ``p4`` P4's default
+route from P3 with its minimum over r_f (the free-r_f extremal the route reaches is a maximum of
+J over r_f: continuation in r_f from both sides).  P2 and P3 are solved once, by the default
+routes, when a solve needs them.  Per solve and variant: seconds, iterations, residual
+evaluations, Jacobians, status, J (and r_f); the speed-up of each variant against the first one
+run and against the variant before it.  Writes ``bench_exact_changes.json``; prints a Markdown
+table.  Times only, no assertion.
 """
 from __future__ import annotations
 
@@ -33,15 +42,19 @@ import time
 
 import numpy as np
 
-VARIANTS = {"before": ("complex", False, "engine", "none"), "+alpha": ("real", False, "engine", "none"),
-            "+shared": ("real", True, "engine", "none"), "+jacobian": ("real", True, "assembled", "none"),
-            "+secant": ("real", True, "assembled", "secant")}
+VARIANTS = {"before": ("complex", False, "engine", "none", "none"),
+            "+alpha": ("real", False, "engine", "none", "none"),
+            "+shared": ("real", True, "engine", "none", "none"),
+            "+jacobian": ("real", True, "assembled", "none", "none"),
+            "+secant": ("real", True, "assembled", "secant", "none"),
+            "+range-secant": ("real", True, "assembled", "secant", "secant")}
 
 
 def _set(variant):
     from shooting.problems.cruise import continuation, ocp, shoot
 
-    ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR = VARIANTS[variant]
+    (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
+     continuation.RANGE_PREDICTOR) = VARIANTS[variant]
 
 
 def _route(name, prev, seeds):
@@ -91,52 +104,98 @@ def _floquet(prev):
                 J_kg_m=out["J_kg_m"], max_modulus=fq["state"]["max_modulus"])
 
 
-def run_one(kind, p1, seeds):
+def _range_row(out):
+    """A free-r_f result (or a case with r_f free): final solve, r_f, and every r_f path's solves."""
+    paths = [out.get("range_continuation", {}).get("steps", [])]
+    paths += [c["steps"] for c in (out.get("r_f_second_order") or {}).get("continuations", [])]
+    steps = [st for path in paths for st in path[1:] if "probe" not in st]  # not the start, not the probe
+    ok = bool(out.get("success"))
+    return dict(status=int(out["status"]), success=ok, niter=int(out.get("iterations", 0)),
+                nfev=int(out.get("nfev", 0)), njev=None, J_kg_m=out.get("J_kg_m") if ok else None,
+                r_f_m=out.get("r_f_m") if ok else None, message=out.get("message", "")[:160],
+                continuation_solves=len(steps), continuation_failed=sum(not st["success"] for st in steps),
+                continuation_iterations=sum(st["iterations"] for st in steps))
+
+
+def run_one(kind, sols, seeds):
+    from shooting.problems.cruise import solve_case, solve_free_range
+
+    p1 = sols["periodic-P1"]
     if kind == "p1":
         return _engine_row(*_route("periodic-P1", None, seeds))
     if kind == "p2":
         return _engine_row(*_route("periodic-P2", p1, seeds))
     if kind == "p1-us1976":
         return _us1976(p1)
-    return _floquet(p1)
+    if kind == "p1-floquet":
+        return _floquet(p1)
+    if kind.endswith("-free-range"):
+        name = "periodic-" + kind.split("-")[0].upper()
+        return _range_row(solve_free_range(name, prev=sols[name]))
+    if kind == "p4":
+        return _range_row(solve_case("periodic-P4", both_atmospheres=False, floquet=False, seed_cache=seeds,
+                                     solution_cache={"periodic-P3": sols["periodic-P3"]}))
+    raise ValueError(kind)
 
 
-def bench(solves, repeat):
+def bench(solves, repeat, names=None):
     """Rows (one per solve, variant and round)."""
     from shooting.problems.cruise import solve_case
 
-    seeds = {}
-    _set("before")
-    p1 = solve_case("periodic-P1", both_atmospheres=False, seed_cache=seeds)  # the start of p2, us1976, floquet
-    rows, names = [], list(VARIANTS)
+    from shooting.problems.cruise import continuation, ocp, shoot
+
+    defaults = (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
+                continuation.RANGE_PREDICTOR)
+    seeds, sols = {}, {}
+    names = list(names or VARIANTS)
+    _set(names[0])
+    # the starts: P1 (p2, us1976, floquet, p1-free-range), and P2, P3 by the default routes when needed
+    need = {"periodic-P1"}
+    if any(k.startswith("p2-") for k in solves):
+        need.add("periodic-P2")
+    if any(k in ("p3-free-range", "p4") for k in solves):
+        need |= {"periodic-P2", "periodic-P3"}
+    for name in ("periodic-P1", "periodic-P2", "periodic-P3"):
+        if name in need:
+            sols[name] = solve_case(name, both_atmospheres=False, seed_cache=seeds, solution_cache=dict(sols),
+                                    floquet=False)
+            print(name, sols[name]["status"], sols[name].get("J_kg_m"), flush=True)
+    rows = []
     for rnd in range(repeat):
         for v in (names if rnd % 2 == 0 else names[::-1]):
             _set(v)
             for kind in solves:
                 t0 = time.perf_counter()
-                row = run_one(kind, p1, seeds)
+                row = run_one(kind, sols, seeds)
                 rows.append(dict(solve=kind, variant=v, round=rnd, seconds=time.perf_counter() - t0, **row))
                 print(rows[-1], flush=True)
-    _set("+secant")
+    (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
+     continuation.RANGE_PREDICTOR) = defaults  # the module defaults again
     return rows
 
 
 def summary(rows):
-    """Per solve and variant: seconds (summed over rounds), speed-ups, J difference to ``before``."""
+    """Per solve and variant: seconds (summed over rounds), speed-ups, J (and r_f) difference to the
+    first variant run."""
     out = {}
+    variants = list(dict.fromkeys(r["variant"] for r in rows if r["round"] == 0))
     for kind in dict.fromkeys(r["solve"] for r in rows):
         d, prev_t = {}, None
-        base = [r for r in rows if r["solve"] == kind and r["variant"] == "before"]
+        base = [r for r in rows if r["solve"] == kind and r["variant"] == variants[0]]
         for v in VARIANTS:
             rs = [r for r in rows if r["solve"] == kind and r["variant"] == v]
+            if not rs:
+                continue
             t = sum(r["seconds"] for r in rs)
             J0, J = base[0]["J_kg_m"], rs[0]["J_kg_m"]
+            rf0, rf = base[0].get("r_f_m"), rs[0].get("r_f_m")
             d[v] = dict(seconds=t, speedup_vs_before=sum(r["seconds"] for r in base) / t,
                         speedup_vs_previous=None if prev_t is None else prev_t / t,
                         niter=rs[0]["niter"], nfev=rs[0]["nfev"], njev=rs[0]["njev"],
                         continuation=[rs[0].get(f"continuation_{k}") for k in ("solves", "failed", "iterations")],
                         same_status=all(r["status"] == base[0]["status"] for r in rs),
-                        J_rel_diff=None if not (J0 and J) else abs(J / J0 - 1))
+                        J_rel_diff=None if not (J0 and J) else abs(J / J0 - 1),
+                        r_f_rel_diff=None if not (rf0 and rf) else abs(rf / rf0 - 1))
             prev_t = t
         out[kind] = d
     return out
@@ -147,23 +206,28 @@ def main(argv=None):
     ap.add_argument("--out", default=os.path.join("runs", "out", "bench_exact_changes"))
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--solves", nargs="*", default=["p1", "p2", "p1-us1976", "p1-floquet"])
+    ap.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS),
+                    help="the variants to run (the first is the reference of the speed-ups)")
     a = ap.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
     t0, load0 = time.perf_counter(), os.getloadavg()
-    rows = bench(a.solves, a.repeat)
+    rows = bench(a.solves, a.repeat, a.variants)
     s = summary(rows)
     with open(os.path.join(a.out, "bench_exact_changes.json"), "w") as fh:
         json.dump(dict(rows=rows, summary=s, wall_s=time.perf_counter() - t0, load_before=load0,
                        load_after=os.getloadavg()), fh, indent=1)
-    print("| solve | variant | seconds | x vs before | x vs previous | iterations | Jacobians "
-          "| continuation solves / failed / iterations | J rel. diff | same status |\n|---|---|---|---|---|---|---|---|---|---|")
+    print(f"(reference of the speed-ups: {a.variants[0]})")
+    print("| solve | variant | seconds | x vs first | x vs previous | iterations | Jacobians "
+          "| continuation solves / failed / iterations | J rel. diff | r_f rel. diff | same status |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|")
     for k, d in s.items():
         for v, r in d.items():
             prev = "-" if r["speedup_vs_previous"] is None else f"{r['speedup_vs_previous']:.2f}"
             rel = "-" if r["J_rel_diff"] is None else f"{r['J_rel_diff']:.1e}"
+            rrel = "-" if r["r_f_rel_diff"] is None else f"{r['r_f_rel_diff']:.1e}"
             cont = "-" if r["continuation"][0] is None else " / ".join(str(c) for c in r["continuation"])
             print(f"| {k} | {v} | {r['seconds']:.1f} | {r['speedup_vs_before']:.2f} | {prev} | {r['niter']} "
-                  f"| {r['njev']} | {cont} | {rel} | {r['same_status']} |")
+                  f"| {r['njev']} | {cont} | {rel} | {rrel} | {r['same_status']} |")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,9 @@
 P4 is sequential, everything else depends only on the solution it starts from and runs beside
 it: the damped glide, the arc structure discovered from each seed, and per converged case its
 finish (the Floquet multipliers, the re-solve under the 1976 standard, the comparison with the
-parameterized optimum) and its free-r_f variant.  :func:`solve_all` and :func:`solve_extras` are its two halves;
+parameterized optimum) and its free-r_f variant.  On Dask the tasks carry priorities
+(:data:`PRIORITY`): a worker that has several ready takes a chain task first, then a finish,
+then a relaxed or free-r_f one.  :func:`solve_all` and :func:`solve_extras` are its two halves;
 :func:`format_report` and :func:`format_extras` are the Markdown of the ``exact`` stage of
 ``shooting reproduce``; :func:`format_result` is the table ``shooting solve`` prints for one case.
 """
@@ -19,10 +21,10 @@ from ..models.config import DEFAULT
 from ..problems.cruise import ARC_NAMES, CASES, ROUTES, CruiseStatus, SolveOptions, solve_case, solve_free_range
 from ..problems.cruise.solve import finish_case
 from ..problems.paper import CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT
-from .cluster import open_client
+from .cluster import SerialClient, open_client
 from .output import dumps, format_table
 
-__all__ = ["run_exact", "solve_all", "solve_extras", "format_report", "format_extras", "format_result",
+__all__ = ["run_exact", "PRIORITY", "solve_all", "solve_extras", "format_report", "format_extras", "format_result",
            "write_outputs"]
 
 
@@ -197,6 +199,18 @@ def _tagged(res, kind):
     return f"{res['case']}-{kind.replace('_', '-')}"
 
 
+#: Dask priorities of the exact stage's tasks (higher runs first among the tasks ready on a worker):
+#: the chain of default routes (the critical path), then the finish of each case, then the extras
+PRIORITY = {"case": 30, "finish": 20, "relaxed": 10, "free-range": 10}
+
+
+def _submit(client, kind, fn, *args, key):
+    """``client.submit`` with the priority of ``kind`` (:data:`PRIORITY`) on a Dask client; the
+    serial client runs in submission order (the chain first) and takes no priority."""
+    kw = {} if isinstance(client, SerialClient) else {"priority": PRIORITY[kind]}
+    return client.submit(fn, *args, key=key, **kw)
+
+
 def run_exact(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, progress=None, cases=None,
               extras=True, jobs=None, scheduler=None) -> tuple:
     """Every exact case of ``cases`` (default all), finished, and (``extras``) for every periodic
@@ -217,18 +231,19 @@ def run_exact(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, p
     with open_client(scheduler, jobs) as client:
         if progress:
             print(f"[exact] tasks on {client.scheduler}", file=progress, flush=True)
-        for name in cases:  # the chain first: it is the critical path
-            futs[name] = client.submit(task_case, name, cfg, futs.get(ROUTES[name]), log_context, prog,
-                                       key=f"case-{name}")
+        for name in cases:  # the chain first: it is the critical path (and has the highest priority)
+            futs[name] = _submit(client, "case", task_case, name, cfg, futs.get(ROUTES[name]), log_context, prog,
+                                 key=f"case-{name}")
         for name in cases:
             if extras and CASES[name].kind == "periodic":
-                more["relaxed"][name] = client.submit(task_relaxed, name, cfg, log_context, prog,
-                                                      key=f"relaxed-{name}")
+                more["relaxed"][name] = _submit(client, "relaxed", task_relaxed, name, cfg, log_context, prog,
+                                                key=f"relaxed-{name}")
         for name in cases:
-            fin[name] = client.submit(task_finish, futs[name], cfg, log_context, prog, key=f"finish-{name}")
+            fin[name] = _submit(client, "finish", task_finish, futs[name], cfg, log_context, prog,
+                                key=f"finish-{name}")
             if extras and CASES[name].kind == "periodic" and not CASES[name].free_range:
-                more["free_range"][name] = client.submit(task_free_range, name, cfg, futs[name], log_context, prog,
-                                                         key=f"free-range-{name}")
+                more["free_range"][name] = _submit(client, "free-range", task_free_range, name, cfg, futs[name],
+                                                   log_context, prog, key=f"free-range-{name}")
         results = {name: fin[name].result() for name in cases}
         found = {kind: {name: f.result() for name, f in d.items()} for kind, d in more.items()}
     found["free_range"] = {k: v for k, v in found["free_range"].items() if results[k].get("success")}

@@ -152,3 +152,90 @@ def test_exact_stage_takes_the_floquet_multipliers_off_the_chain(monkeypatch):
     exact.task_finish({"case": "periodic-P1", "success": True, "ocp": None}, DEFAULT, None, False)
     assert calls["case"]["floquet"] is False
     assert calls["finish"]["floquet"] is True and calls["finish"]["both_atmospheres"] is True
+
+
+def _p2_stored():
+    """P2 re-converged from its stored solution (test_cruise_cases), without preparing its seed:
+    (ocp, phase, engine result)."""
+    from shooting.problems.cases import case_config
+    from shooting.problems.cruise import CASES
+    from shooting.problems.cruise.conditions import integrate_solution, periodic_bc
+    from shooting.problems.cruise.shoot import engine_solve, strip_switch_nodes
+
+    case, rs = CASES["periodic-P2"], P2_RESTART
+    cfg = case_config(case.seed_case, DEFAULT).replace(atmosphere="smooth")
+    ocp = CruiseOCP(cfg=cfg, mass_varying=case.mass_varying, mass0_kg=cfg.vehicle.mass0_kg, r_f_m=rs["r_f_m"],
+                    throttle=tuple(rs["throttle"]), mean_mach=rs["mean_mach"])
+    y0, p = np.asarray(rs["y0"], float), np.asarray(rs["p"], float)
+    tr = integrate_solution(ocp, y0, p, per_arc=12)
+    x, idx = np.unique(np.round(tr["tau"], 13), return_index=True)
+    x, y = strip_switch_nodes(x, tr["Y"][:, idx], p, ocp.n_switch)
+    res = engine_solve(ocp, periodic_bc(ocp, rs["phase"]), x, y, p, 1e-10, 20, None, "periodic-P2")
+    assert res.success
+    return ocp, rs["phase"], res
+
+
+#: the stored P2 solution of test_cruise_cases (its J: 0.00161610793061793 kg/m)
+P2_RESTART = dict(y0=Y_P2, p=[0.510709858114401, 0.26731999840802834], throttle=[1.0, 0.0],
+                  mean_mach=14.928486597849313, r_f_m=1194041.0, phase="switch")
+
+
+def test_range_secant_predictor_reaches_the_same_solution_in_fewer_iterations():
+    """The r_f path of P2 (fixed r_f stepped down by 2 x 2 % from the stored solution): seeded by the
+    secant in ln r_f (its second step) it ends at the same extremal as seeded by the last solution,
+    in fewer Newton iterations (8 + 5 against 8 + 9)."""
+    from shooting.problems.cruise import continuation as cont
+    from shooting.problems.cruise.shoot import J_of
+
+    ocp, phase, res = _p2_stored()
+    assert J_of(ocp, res) == pytest.approx(0.00161610793061793, rel=1e-8)
+    target = ocp.r_f_m * np.exp(-0.04)
+    out = {}
+    for pred in ("none", "secant"):
+        o, r, steps = cont.continuation_to_range(ocp, phase, res, target, max_step=0.02, predictor=pred)
+        assert r is not None and r.success and all(st["success"] for st in steps)
+        assert o.r_f_m == pytest.approx(target, rel=1e-12)
+        out[pred] = (J_of(o, r), sum(st["iterations"] for st in steps), steps, r)
+    assert [st["guess"] for st in out["secant"][2]] == ["last", "secant"]
+    assert out["secant"][0] == pytest.approx(out["none"][0], rel=1e-9)
+    np.testing.assert_allclose(out["secant"][3].p, out["none"][3].p, rtol=1e-7)
+    assert out["secant"][1] < out["none"][1]
+
+
+def test_exact_stage_priorities_chain_then_finish_then_extras(monkeypatch, tmp_path):
+    """On Dask the chain's tasks have the highest priority, then the finishes, then the relaxed and
+    free-r_f extras; the serial client (jobs=1) gets no priority and runs the same graph."""
+    from contextlib import contextmanager
+
+    from shooting.study import exact
+    from shooting.study.cluster import Done
+
+    monkeypatch.setattr(exact, "task_case", lambda name, *a, **k: {"case": name, "success": True})
+    monkeypatch.setattr(exact, "task_finish", lambda res, *a, **k: res)
+    monkeypatch.setattr(exact, "task_relaxed", lambda name, *a, **k: {"case": name, "success": True})
+    monkeypatch.setattr(exact, "task_free_range", lambda name, *a, **k: {"case": name, "success": True})
+    monkeypatch.setattr(exact, "write_outputs", lambda res, d: None)
+    results, found = exact.run_exact(out_dir=str(tmp_path), jobs=1)  # SerialClient: no priority keyword
+    assert set(found["relaxed"]) and set(found["free_range"]) and all(r["success"] for r in results.values())
+
+    seen = []
+
+    class Recording:  # a Dask-like client: takes priority=, evaluates at once
+        scheduler = "recording"
+
+        def submit(self, fn, *args, key=None, priority=0):
+            seen.append((key, priority))
+            return Done(key, fn(*[a.result() if isinstance(a, Done) else a for a in args]))
+
+    @contextmanager
+    def client(scheduler, jobs):
+        yield Recording()
+
+    monkeypatch.setattr(exact, "open_client", client)
+    exact.run_exact(out_dir=str(tmp_path), jobs=2)
+    prio = {}
+    for key, p in seen:
+        prio.setdefault(next(k for k in ("case", "finish", "relaxed", "free-range") if key.startswith(k)), set()).add(p)
+    assert min(prio["case"]) > max(prio["finish"]) > max(prio["relaxed"] | prio["free-range"])
+    chain = [k for k, _ in seen if k.startswith("case")]
+    assert [k for k, _ in seen[:len(chain)]] == chain  # the chain submitted first

@@ -6,6 +6,10 @@ iteration budget, 15, so that a too-long step fails fast).  Each attempt is reco
 returned ``steps`` (converged or not).  The free-r_f optimum is found where the slope
 R = dJ~/d ln r_f of the fixed-r_f extremals (:func:`range_transversality`) changes sign, and
 checked to be a minimum over r_f (:func:`r_f_second_order`).
+
+Every step seeds its solve with the secant prediction from the last two converged steps
+(:func:`secant_guess`; in M_bar for the mean-Mach paths, in ln r_f for the r_f paths), or with
+the last converged solution (module switches :data:`MEAN_MACH_PREDICTOR`, :data:`RANGE_PREDICTOR`).
 """
 from __future__ import annotations
 
@@ -21,7 +25,8 @@ from .result import CruiseResult
 from .shoot import J_of, engine_solve, resampled_guess, strip_switch_nodes
 
 __all__ = ["continuation_mean_mach", "range_transversality", "continuation_free_range", "continuation_to_range",
-           "continuation_to_level", "r_f_second_order", "ensure_minimum_in_range", "RANGE_BOUNDS", "STEP_MAX_ITER"]
+           "continuation_to_level", "r_f_second_order", "ensure_minimum_in_range", "secant_guess", "RANGE_BOUNDS",
+           "STEP_MAX_ITER", "MEAN_MACH_PREDICTOR", "RANGE_PREDICTOR"]
 
 #: iteration budget of a continuation step: a step converges in ~5 iterations or is too long
 STEP_MAX_ITER = 15
@@ -32,6 +37,17 @@ _MAX_SOLVES = 10 ** 6
 #: the guess of a mean-Mach step: "secant" (:func:`secant_guess` from the last two converged
 #: steps) or "none" (the last converged solution, resampled)
 MEAN_MACH_PREDICTOR = "secant"
+#: the guess of an r_f step (:func:`continuation_free_range`, :func:`continuation_to_range`):
+#: "secant" (:func:`secant_guess` in ln r_f from the last two converged steps, see
+#: :class:`_RangeSteps`) or "none" (the last converged solution, resampled).  "none" by default:
+#: measured side by side (docs/profile.md), the secant saves iterations on the smooth part of
+#: P1's free-r_f path only, and there the time goes to the failing steps near its stall (which
+#: the secant moves from 1,639 to 1,702 km, at a higher cost); P2, P3 and P4 take the same solves
+RANGE_PREDICTOR = "none"
+#: the free-r_f path's step aimed at the zero of R = dJ~/d ln r_f (secant on the last two R, with
+#: the secant predictor only): a step that would pass the estimated zero by more than this factor
+#: of its distance is shortened to it (the sign change is still bracketed by two solutions)
+RANGE_AIM_OVERSHOOT = 1.25
 #: nodes per arc of a continuation step's guess (as :func:`~.shoot.resampled_guess`)
 _PER_ARC = 12
 
@@ -83,6 +99,57 @@ def secant_guess(prev, last, r: float, ns: int, per_arc: int = _PER_ARC):
     x = arc_nodes(sw, per_arc)
     y_last, y_prev = _in_arcs(last, ns, x, sw), _in_arcs(prev, ns, x, sw)
     return x, y_last + r * (y_last - y_prev), p
+
+
+class _RangeSteps:
+    """The converged steps ``(ln r_f, engine result)`` of an r_f path, in order, and the solve of
+    the next step: with the secant predictor from the extrapolation of the last two in ln r_f
+    (:func:`secant_guess`), else (or with fewer than two steps) from the engine's seed (the last
+    converged solution).
+
+    The secant is given up for the rest of the path at its first failure: near a change of the
+    extremals' structure (a singular-arc candidate, P1 beyond ~1,590 km) the extrapolated states
+    are not even integrable, although closer to the solution than the last one, and the engine
+    may spend minutes splitting segments before it says so; the last converged solution still
+    converges there.  A failed secant attempt is solved once more from the last solution when the
+    halved step would end the path (below ``min_step``), so that the path stalls only where the
+    plain seed fails too.  Secant attempts run without the engine's fallback (the plain seed is
+    the fallback)."""
+
+    def __init__(self, predictor: str | None, ns: int, min_step: float):
+        predictor = RANGE_PREDICTOR if predictor is None else predictor
+        if predictor not in ("secant", "none"):
+            raise ValueError(f"r_f predictor {predictor!r}: 'secant' or 'none'")
+        self.secant, self.ns, self.min_step, self.done = predictor == "secant", ns, min_step, []
+        self.failed = False  # the secant failed once: the plain seed from then on
+
+    def add(self, lam: float, res):
+        if getattr(res, "sol", None) is not None:
+            self.done.append((float(lam), res))
+
+    @property
+    def active(self) -> bool:
+        return self.secant and not self.failed and len(self.done) >= 2
+
+    def solve(self, lam: float, seed, run, ok=lambda r: r.success):
+        """``run(x, y, p, guess, **engine_options)`` -> engine result at ``lam`` (``guess``:
+        "secant" or "last"); ``ok``: is a result accepted."""
+        if self.active and not seed.first:
+            (l0, r0), (l1, r1) = self.done[-2], self.done[-1]
+            r = run(*secant_guess(r0, r1, (float(lam) - l1) / (l1 - l0), self.ns), "secant", fallback=False)
+            if ok(r):
+                return r
+            self.failed = True
+            if abs(float(lam) - l1) / 2.0 >= self.min_step:
+                return r  # the step is halved, from the last solution
+        return run(*_guess(seed, self.ns), "last")
+
+
+class _Fixed:
+    """A free-r_f engine result seen as the fixed-r_f one at its r_f (``p`` without r_f)."""
+
+    def __init__(self, res, p):
+        self.p, self.sol = p, getattr(res, "sol", None)
 
 
 def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, tol: float, max_iter: int,
@@ -150,7 +217,8 @@ def _r_f_rule(h, h_eff, r):
 
 
 def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: int = 30, factor: float = 1.1,
-                            bounds=RANGE_BOUNDS, verbose: int = 0, log=None, sinks=None, method: str = "newton"):
+                            bounds=RANGE_BOUNDS, verbose: int = 0, log=None, sinks=None, method: str = "newton",
+                            predictor: str | None = None):
     """From a converged fixed-r_f periodic solution to the free-r_f one.
 
     r_f is stepped (first by ``factor``, in ln r_f) in the direction that lowers J (the sign of
@@ -161,7 +229,13 @@ def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: in
     A step that fails, or converges only by the engine's fallback (> 20 iterations), is halved;
     below 0.5 % the path has stalled and the relaxed throttle probes the arcs there.  Every
     solve of the path (fixed-r_f steps, the free-r_f solve) is streamed to ``sinks``; ``method``
-    is the engine's root solver of every solve.
+    is the engine's root solver of every solve.  ``predictor`` (default :data:`RANGE_PREDICTOR`):
+    "secant" seeds a step with the extrapolation of the last two converged steps in ln r_f, limits
+    it to :data:`RANGE_AIM_OVERSHOOT` times the distance to the secant zero of R, and seeds the
+    free-r_f solve with the interpolation of the bracketing solutions at the estimated r_f (after
+    a failure of the secant, the rest of the path as "none": see :class:`_RangeSteps`); "none"
+    seeds every solve with the last converged solution (the free-r_f solve with the nearer
+    bracketing one).
 
     Returns
     -------
@@ -181,31 +255,56 @@ def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: in
     path = _Path()
     start = dict(x=x, y=y, p=p, sol=None)
     path.ocp_of[id(start)] = o0
-    # the bracket of the sign change: (ocp, x, y, p, R) of the last two accepted solutions
-    bracket = [(o0, x, y, p, R0)]
-
-    def solve(lam, seed):
-        on = dataclasses.replace(o0, r_f_m=float(r_f0 * np.exp(lam)))
-        xx, yy, pp = _guess(seed, on.n_switch)
-        r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), sinks,
-                         f"{prev['case']} (r_f continuation, {on.r_f_m:.0f} m)", verbose, method=method)
-        steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter)))
-        return path.record(on, r)
+    min_step = np.log(1.005)
+    seq = _RangeSteps(predictor, o0.n_switch, min_step)
+    seq.add(0.0, prev.engine)
+    R_of = {}  # id(engine result) -> R of a converged step
+    # the bracket of the sign change: (ocp, x, y, p, R, engine result) of the accepted solutions
+    bracket = [(o0, x, y, p, R0, prev.engine)]
 
     def accept(lam, r):
         return r.niter <= 20  # more: converged only by the engine's fallback
 
+    def solve(lam, seed):
+        on = dataclasses.replace(o0, r_f_m=float(r_f0 * np.exp(lam)))
+
+        def run(xx, yy, pp, guess, **options):
+            r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), sinks,
+                             f"{prev['case']} (r_f continuation, {on.r_f_m:.0f} m)", verbose, method=method,
+                             **options)
+            steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter), guess=guess))
+            return r
+
+        r = seq.solve(lam, seed, run, lambda r: r.success and accept(lam, r))
+        if r.success:
+            R_of[id(r)] = range_transversality(on, r.y[:, 0], r.y[:, -1], r.p)
+        return path.record(on, r)
+
+    def rule(h, h_eff, r):
+        h_new = _r_f_rule(h, h_eff, r)
+        if not (seq.secant and r.success):
+            return h_new
+        # aim: the secant zero of R from the last accepted solution and this one
+        Rn, ln = R_of[id(r)], np.log(path.ocp_of[id(r)].r_f_m / r_f0)
+        ob, Rb = bracket[-1][0], bracket[-1][4]
+        lb = np.log(ob.r_f_m / r_f0)
+        if np.sign(Rn) != np.sign(Rb) or abs(Rn) >= abs(Rb) or ln == lb:
+            return h_new  # bracketed (the path stops), or R not falling toward 0: no estimate
+        dist = abs(Rn * (ln - lb) / (Rn - Rb))
+        return min(h_new, max(RANGE_AIM_OVERSHOOT * dist, 2.0 * min_step))
+
     def sign_changed(lam, r):
         on = path.ocp_of[id(r)]
-        Rn = range_transversality(on, r.y[:, 0], r.y[:, -1], r.p)
+        Rn = R_of[id(r)]
         steps[-1].update(J_kg_m=J_of(on, r), transversality=Rn)
         if log:
             log(f"range continuation: r_f {on.r_f_m:.0f} m, dJ~/dln r_f {Rn:+.3e} ({r.niter} iterations)")
-        bracket.append((on, *resampled_guess(r, on.n_switch), np.asarray(r.p, float), Rn))
+        seq.add(lam, r)
+        bracket.append((on, *resampled_guess(r, on.n_switch), np.asarray(r.p, float), Rn, r))
         return bool(np.sign(Rn) != np.sign(bracket[-2][4]))
 
-    c = continuation(solve, 0.0, np.log(bound / r_f0), start, step=np.log(factor), min_step=np.log(1.005),
-                     max_step=np.inf, predictor="none", step_rule=_r_f_rule, accept=accept, callback=sign_changed,
+    c = continuation(solve, 0.0, np.log(bound / r_f0), start, step=np.log(factor), min_step=min_step,
+                     max_step=np.inf, predictor="none", step_rule=rule, accept=accept, callback=sign_changed,
                      skip_start=True, max_solves=_MAX_SOLVES)
     o = path.ocp_of[id(c.last)]
     if c.status == 0:
@@ -216,19 +315,28 @@ def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: in
         return o, None, steps, _stalled(o, c.last if c.last is not start else prev.engine, phase, steps,
                                         direction, path.last_attempt[1], method)
     # secant estimate of the zero of R in ln r_f, then the free-r_f problem from the nearer solution
-    (o1, x1, y1, p1, R1), (o2, x2, y2, p2, R2) = bracket[-2], bracket[-1]
+    # (with the secant predictor: from the two bracketing solutions interpolated at that r_f)
+    (o1, x1, y1, p1, R1, res1), (o2, x2, y2, p2, R2, res2) = bracket[-2], bracket[-1]
     l1, l2 = np.log(o1.r_f_m), np.log(o2.r_f_m)
     r_est = float(np.exp(l2 - R2 * (l2 - l1) / (R2 - R1)))
     o, x, y, p = (o1, x1, y1, p1) if abs(R1) < abs(R2) else (o2, x2, y2, p2)
     of = dataclasses.replace(o, free_range=True, r_f_m=r_est)
-    pf = np.concatenate([p, [r_est / R_REF_M]])
-    r = engine_solve(of, periodic_bc(of, phase), x, y, pf, tol, max_iter, sinks, f"{prev['case']} (free r_f)", verbose,
-                     method=method)
+    r = None
+    if seq.secant and not seq.failed and getattr(res1, "sol", None) is not None:
+        xi, yi, pi = secant_guess(res1, res2, (np.log(r_est) - l2) / (l2 - l1), o.n_switch)
+        r = engine_solve(of, periodic_bc(of, phase), xi, yi, np.concatenate([pi, [r_est / R_REF_M]]), tol, max_iter,
+                         sinks, f"{prev['case']} (free r_f)", verbose, method=method, fallback=False)
+        if not r.success:
+            steps.append(dict(r_f_m=r_est, success=False, iterations=int(r.niter), free=True, guess="secant"))
+    if r is None or not r.success:
+        r = engine_solve(of, periodic_bc(of, phase), x, y, np.concatenate([p, [r_est / R_REF_M]]), tol, max_iter,
+                         sinks, f"{prev['case']} (free r_f)", verbose, method=method)
     steps.append(dict(r_f_m=float(of.r_f(r.p)) if r.success else r_est, success=bool(r.success),
                       iterations=int(r.niter), free=True))
     if not r.success:
         return of, None, steps, f"the free-r_f solve from r_f = {r_est:.0f} m failed: {r.message}"
-    return of, r, steps, f"free r_f reached by continuation in r_f ({len(steps) - 2} fixed-r_f steps)"
+    n_fixed = sum(not st.get("free") for st in steps[1:])
+    return of, r, steps, f"free r_f reached by continuation in r_f ({n_fixed} fixed-r_f steps)"
 
 
 def _stalled(o: CruiseOCP, last_res, phase: str, steps: list, direction: float, failed, method="newton") -> str:
@@ -246,9 +354,11 @@ def _stalled(o: CruiseOCP, last_res, phase: str, steps: list, direction: float, 
 
 def continuation_to_range(ocp: CruiseOCP, phase: str, res, target_m: float, tol: float = 1e-10,
                           max_iter: int = 30, max_step: float = 0.05, min_step: float = 0.002,
-                          method: str = "newton"):
+                          method: str = "newton", predictor: str | None = None):
     """A free-r_f solution ``res`` of ``ocp`` with r_f then held fixed and stepped to ``target_m``
-    (steps in ln r_f of at most ``max_step``, halved on failure, down to ``min_step``).
+    (steps in ln r_f of at most ``max_step``, halved on failure, down to ``min_step``; each seeded
+    as ``predictor`` says, default :data:`RANGE_PREDICTOR`: "secant" from the last two converged
+    steps in ln r_f, "none" from the last one).
 
     Returns ``(ocp_fixed, engine result or None, steps)``; ``steps`` lists r_f_m, success and
     iterations of every attempt.
@@ -260,14 +370,22 @@ def continuation_to_range(ocp: CruiseOCP, phase: str, res, target_m: float, tol:
     start = dict(x=x, y=y, p=p[:-1] if ocp.free_range else p, sol=None)
     steps, path = [], _Path()
     path.ocp_of[id(start)] = o
+    seq = _RangeSteps(predictor, o.n_switch, min_step)
+    seq.add(0.0, _Fixed(res, start["p"]))
     at_target = abs(np.log(target_m / rf)) < 1e-12  # then one solve there
 
     def solve(lam, seed):
         on = dataclasses.replace(o, r_f_m=float(rf * np.exp(lam)))
-        xx, yy, pp = _guess(seed, on.n_switch)
-        r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), None,
-                         f"r_f continuation to {target_m:.0f} m", 0, method=method)
-        steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter)))
+
+        def run(xx, yy, pp, guess, **options):
+            r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), None,
+                             f"r_f continuation to {target_m:.0f} m", 0, method=method, **options)
+            steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter), guess=guess))
+            return r
+
+        r = seq.solve(lam, seed, run)
+        if r.success and not seed.first:
+            seq.add(lam, r)
         return path.record(on, r)
 
     def rule(h, h_eff, r):
