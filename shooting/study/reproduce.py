@@ -125,7 +125,7 @@ def stage_damped(out_dir, cfg, progress):
         "at the final energy over the whole range, the issue's definition taken to its end) / an engine-off glide "
         "to that steady point, then steady cruise for the rest (cheaper: the glide covers range for free; "
         "docs/damped.md). Method and audit: `docs/damped.md`. "
-        "Multi-period chains (K > 1): not in this stage, they do not converge yet (docs/damped.md, \"Not done\").")
+        "Multi-period chains (K > 1): the `chains` stage below.")
     return md, [r.summary() for r in fam]
 
 

@@ -10,6 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from shooting.problems.cruise import chain_coupling as cc
 from shooting.problems.cruise.chain_coupling import copies_guess
 from shooting.problems.cruise.damped import chain_problem, damped_setup, solve_chain_problem
 from shooting.problems.cruise.damped_result import DampedStatus
@@ -83,3 +84,55 @@ def test_assembled_blocks_match_central_differences(setup, monkeypatch):
     assert np.max(np.abs(J - J0) / scale) < 1e-6
     assert np.abs(J0).max() > 1.0
     np.testing.assert_allclose(P, P0, rtol=0, atol=1e-12 * np.abs(P0).max())
+
+
+def test_adaptive_step_rule():
+    ok = lambda n: SimpleNamespace(success=True, niter=n)  # noqa: E731
+    assert cc.adaptive_step_rule(0.1, 0.1, ok(4)) == pytest.approx(0.15)
+    assert cc.adaptive_step_rule(0.1, 0.1, ok(7)) == pytest.approx(0.1)
+    assert cc.adaptive_step_rule(0.1, 0.06, ok(11)) == pytest.approx(0.04)
+    assert cc.adaptive_step_rule(0.1, 0.06, SimpleNamespace(success=False, niter=12)) == pytest.approx(0.03)
+
+
+def test_secant_falls_back_to_the_last_point_after_a_merge():
+    """After a merge the last two points have different arcs (y and p change shape): the engine's
+    secant then seeds with the last point itself, which is the only point in the new structure."""
+    from shooting.engine.continuation import _extrapolate
+
+    x = np.linspace(0.0, 1.0, 5)
+    prev = SimpleNamespace(x=x, y=np.ones((30, 5)), p=np.ones(4), sol=lambda xx: np.ones((30, np.size(xx))))
+    last = SimpleNamespace(x=x, y=2 * np.ones((20, 5)), p=2 * np.ones(3), sol=None)
+    seed = _extrapolate(prev, last, 1.0)
+    assert seed.y is last.y and seed.p is last.p
+    same = SimpleNamespace(x=x, y=2 * np.ones((30, 5)), p=2 * np.ones(4), sol=None)
+    seed = _extrapolate(prev, same, 0.5)  # same structure: extrapolated
+    np.testing.assert_allclose(seed.y, 2.5)
+    np.testing.assert_allclose(seed.p, 2.5)
+
+
+def test_coupling_secant_seed_is_closer(setup):
+    """A short K = 2 coupling path (u = 0, 0.1, 0.2) from the stored period: at u = 0.2 the secant
+    seed is nearer the converged point than the last point (residual norm at the seed about 4.5x
+    smaller, node states about 2x nearer in rms) and Newton needs no more iterations (both 4: the
+    engine's tolerance 1e-10 takes that many from either seed; the gain is the larger steps the
+    predictor affords).  The plain seed's solve at u = 0.2 is made here from the path's point at
+    u = 0.1 (seeded alike by both predictors: no secant before two points)."""
+    from shooting.problems.cruise.chain_solve import engine_solve_chain
+
+    rs, (x, y, p) = _load("damped_phi0_restart.json")
+    prob1 = chain_problem(setup, 1, setup.e0_J_kg, per_period=tuple(rs["throttles"]))
+    cp = cc.couple_periods(prob1, SimpleNamespace(x=x, y=y, p=p), 2, step=0.1, u_stop=0.2, predictor="secant",
+                           step_rule="adaptive")
+    assert cp["success"] and cp["lam_values"] == pytest.approx([0.0, 0.1, 0.2])
+    assert cp["predictor"] == "secant" and cp["failed_solves"] == 0 and not cp["dropped"]
+    assert [st["predicted"] for st in cp["steps"]] == [False, False, True]
+    sec = cp["steps"][-1]
+    last = cp["results"][1]
+    q = dataclasses.replace(cp["prob"], couple=0.2)
+    r = engine_solve_chain(q, last.x, last.y, last.p, max_iter=cc._STEP_MAX_ITER)
+    assert r.success
+    plain = dict(residual=r.history[0]["residual_norm"], niter=r.niter, **cc._defect(last.x, last.y, last.p, r))
+    assert sec["residuals"][0] < 0.4 * plain["residual"]
+    assert sec["seed_defect_rms"] < 0.6 * plain["seed_defect_rms"]
+    assert sec["niter"] <= plain["niter"]
+    np.testing.assert_allclose(cp["result"].p, r.p, rtol=0, atol=1e-8)

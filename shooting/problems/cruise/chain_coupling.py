@@ -10,12 +10,26 @@ chain's final energy, solved exactly by the copies; u is continued to 1
 (:func:`~shooting.engine.continuation`), every step one engine solve.
 
 **Arcs that vanish on the way.**  Along the path an arc's length can shrink through zero (at
-K = 2, zero drawdown: the first burn of period 1 at u ~ 0.2, a coast of period 1 near u ~ 0.8, the
-last burn of period 2 near u = 1): the engine converges to a root with a negative length, which is
+K = 2, zero drawdown, from the (burn, coast, burn, coast) period: 8 arcs to 6 near u = 0.77, to 4
+near u = 0.96): the engine converges to a root with a negative length, which is
 no trajectory.  Such a step is solved again at the same u with the arc merged away
 (:func:`~.damped.drop_negative_arcs`), and the path goes on in the new structure.  Arcs are only
 dropped here; arcs that should appear are found by the switching-function restructuring of
 :func:`~.damped.solve_chain_problem` after u = 1.
+
+**Predictor and step.**  Each step is seeded (:data:`COUPLE_PREDICTOR`) by the secant through the
+last two converged points (the engine's ``predictor="secant"``: stacked node states at the last
+point's nodes and the parameters, extrapolated linearly in u), or by the last point alone
+(``"none"``).  After a merge the last two points have different arcs (the shapes of y and p
+differ), and the engine's extrapolation falls back to the last point, the only one in the new
+structure; the secant resumes one step later.  The step (:data:`COUPLE_STEP_RULE`) grows x1.5
+after an easy step, shrinks /1.5 after a hard converged one and halves on a failure
+(``"adaptive"``), or (``"halving"``, the engine's default) doubles after an easy step and only
+halves on a failure.  The defaults stay "none" / "halving": side by side (``runs/bench_chains.py``,
+docs/damped.md section 5) the secant seed starts Newton at a 2-5x smaller residual, but the paths take nearly
+the same Newton iterations (K = 2: 120 against 122, K = 3: 185 against 199) to the same chain; the time of
+the path is its failed 12-iteration steps and the slow Newton above u ~ 0.95 after the last merge,
+which neither variant avoids.
 """
 from __future__ import annotations
 
@@ -27,7 +41,8 @@ from ...engine import continuation
 from .chain import ChainProblem
 from .chain_solve import engine_solve_chain
 
-__all__ = ["copies_guess", "couple_periods", "COUPLE_STEP", "COUPLE_MAX_SOLVES"]
+__all__ = ["copies_guess", "couple_periods", "COUPLE_STEP", "COUPLE_MAX_SOLVES", "COUPLE_PREDICTOR",
+           "COUPLE_STEP_RULE", "adaptive_step_rule"]
 
 #: first step of the coupling continuation (in u)
 COUPLE_STEP = 0.1
@@ -35,6 +50,27 @@ COUPLE_STEP = 0.1
 COUPLE_MAX_SOLVES = 80
 #: Newton iterations per continuation step (a failed step halves the step)
 _STEP_MAX_ITER = 12
+#: seed of every step: "secant" (linear extrapolation in u of the last two converged points, the last
+#: point alone right after a merge) or "none" (the last converged point)
+COUPLE_PREDICTOR = "none"
+#: step adaptation: "adaptive" (:func:`adaptive_step_rule`) or "halving" (the engine's default: x2
+#: after <= 6 iterations, /2 on a failure)
+COUPLE_STEP_RULE = "halving"
+#: :func:`adaptive_step_rule`: grow after at most ``EASY`` iterations, shrink after more than ``HARD``
+_EASY_ITER, _HARD_ITER = 5, 8
+
+
+def adaptive_step_rule(h, h_eff, res):
+    """Next step in u: /2 after a failure, x1.5 after <= 5 Newton iterations, /1.5 (of the step just
+    taken) after more than 8, else unchanged (:func:`~shooting.engine.continuation` ``step_rule``)."""
+    if not res.success:
+        return 0.5 * h_eff
+    n = getattr(res, "niter", _EASY_ITER)
+    if n <= _EASY_ITER:
+        return 1.5 * h
+    if n > _HARD_ITER:
+        return h_eff / 1.5
+    return h
 
 
 def copies_guess(prob1: ChainProblem, res1, K: int):
@@ -57,42 +93,89 @@ def copies_guess(prob1: ChainProblem, res1, K: int):
 
 
 def couple_periods(prob1: ChainProblem, res1, K: int, sinks=None, log=None, name: str = "chain coupling",
-                   step: float = COUPLE_STEP, max_solves: int = COUPLE_MAX_SOLVES) -> dict:
+                   step: float = COUPLE_STEP, max_solves: int = COUPLE_MAX_SOLVES, predictor: str | None = None,
+                   step_rule: str | None = None, u_stop: float = 1.0) -> dict:
     """Continue K copies of the one-period solution ``res1`` (of ``prob1``) from u = 0 to the
-    coupled chain u = 1, merging arcs whose length turns negative.
+    coupled chain u = ``u_stop`` (1), merging arcs whose length turns negative.
 
-    Returns a dict: ``success``, ``message``, ``prob`` (the chain problem at u = 1, in the last
-    structure), ``result`` (the engine result at u = 1, or None), ``solves``, ``dropped`` (one
-    ``(u, throttles before, throttles after)`` per merge).
+    ``predictor`` / ``step_rule``: None for :data:`COUPLE_PREDICTOR` / :data:`COUPLE_STEP_RULE`.
+    Returns a dict: ``success``, ``message``, ``prob`` (the chain problem at u = ``u_stop``, in the
+    last structure), ``result`` (the engine result there, or None), ``solves`` (continuation steps),
+    ``dropped`` (one ``(u, throttles before, throttles after)`` per merge of an accepted step),
+    ``engine_solves``, ``failed_solves`` and ``iterations`` (every engine solve, merge re-solves included), ``steps``
+    (one dict per engine solve: ``u``, ``niter``, ``success``, ``merged``, ``seed_defect`` and
+    ``seed_defect_rms`` (the largest and the rms change of the node states and parameters from the
+    seed to the converged point, None when the shapes differ or the solve failed), ``predicted``
+    (the seed was extrapolated), ``residuals`` (the engine's residual norm at every evaluation, the
+    seed's first)), ``predictor``,
+    ``step_rule``, and ``lam_values`` / ``results`` (the accepted points and their engine results).
     """
     from .damped import drop_negative_arcs
 
+    predictor = COUPLE_PREDICTOR if predictor is None else predictor
+    rule_name = COUPLE_STEP_RULE if step_rule is None else step_rule
+    if predictor not in ("secant", "none") or rule_name not in ("adaptive", "halving"):
+        raise ValueError(f"predictor {predictor!r} ('secant' | 'none'), step_rule {rule_name!r} "
+                         "('adaptive' | 'halving')")
     prob0, x, y, p = copies_guess(prob1, res1, K)
-    state = dict(prob=prob0)
-    dropped = []
+    state = dict(prob=prob0, last=None)
+    dropped, steps = [], []
+
+    def solve(q, u, xx, yy, pp, predicted=False, what=""):
+        r = engine_solve_chain(q, xx, yy, pp, max_iter=_STEP_MAX_ITER, sinks=sinks, name=f"{name} u={u:.4g}")
+        neg = r.success and np.min(q.lengths_m(r.p)) < 0.0
+        steps.append(dict(u=float(u), niter=int(r.niter), success=bool(r.success), merged=bool(neg),
+                          predicted=bool(predicted), **_defect(xx, yy, pp, r),
+                          residuals=[float(h.get("residual_norm", np.nan)) for h in (getattr(r, "history", None) or [])]))
+        if log:
+            log(f"{name}: u {u:.4g}, arcs {q.throttles}{what}: {'converged' if r.success else 'failed'} in {r.niter} "
+                f"iterations{' (an arc of negative length: merged)' if neg else ''}")
+        return r, neg
 
     def one(u, seed):
         q = dataclasses.replace(state["prob"], couple=float(u))
-        xx, yy, pp = seed.x, seed.y, seed.p
-        for _ in range(3):
-            r = engine_solve_chain(q, xx, yy, pp, max_iter=_STEP_MAX_ITER, sinks=sinks, name=f"{name} u={u:.4g}")
-            neg = r.success and np.min(q.lengths_m(r.p)) < 0.0
-            if log:
-                log(f"{name}: u {u:.4g}, arcs {q.throttles}: {'converged' if r.success else 'failed'} in {r.niter} "
-                    f"iterations{' (an arc of negative length: merged)' if neg else ''}")
+        last = state["last"]
+        predicted = last is not None and not (seed.y is last.y and seed.p is last.p)
+        r, neg = solve(q, u, seed.x, seed.y, seed.p, predicted)
+        merges = []  # the merges of this step, kept only if the step is accepted
+        for attempt in range(3):
             if not r.success:
                 return r
             if not neg:
-                state["prob"] = q  # the structure of the accepted point
+                state["prob"], state["last"] = q, r  # the structure of the accepted point
+                dropped.extend(merges)
                 return r
+            if attempt == 2:
+                break
             before = q.throttles
             q, xx, yy, pp = drop_negative_arcs(q, r)
-            dropped.append((float(u), list(before), list(q.throttles)))
-        r.success = False  # still negative after three merges
+            merges.append((float(u), list(before), list(q.throttles)))
+            r, neg = solve(q, u, xx, yy, pp, what=" (merged)")
+        r.success = False  # still negative after two merges
         return r
 
-    path = continuation(one, 0.0, 1.0, dict(x=x, y=y, p=p), step=step, min_step=1e-3, max_solves=max_solves,
-                        predictor="none")
+    path = continuation(one, 0.0, float(u_stop), dict(x=x, y=y, p=p), step=step, min_step=1e-3,
+                        max_solves=max_solves, predictor=predictor,
+                        step_rule=adaptive_step_rule if rule_name == "adaptive" else None)
     ok = bool(path.success)
-    return dict(success=ok, message=path.message, prob=dataclasses.replace(state["prob"], couple=1.0),
-                result=path.last if ok else None, solves=int(path.nsolve), dropped=dropped)
+    return dict(success=ok, message=path.message, prob=dataclasses.replace(state["prob"], couple=float(u_stop)),
+                result=path.last if ok else None, solves=int(path.nsolve), dropped=dropped,
+                engine_solves=len(steps), failed_solves=sum(not st["success"] for st in steps),
+                iterations=sum(st["niter"] for st in steps), steps=steps, predictor=predictor, step_rule=rule_name,
+                lam_values=[float(v) for v in path.lam_values], results=list(path.results))
+
+
+def _defect(x, y, p, r) -> dict:
+    """``seed_defect`` (largest |converged - seed| over the node states, the seed interpolated to the
+    converged nodes, and the parameters) and ``seed_defect_rms`` (rms over both), None when the solve
+    failed or the shapes differ."""
+    none = dict(seed_defect=None, seed_defect_rms=None)
+    if not r.success:
+        return none
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if y.shape[0] != np.shape(r.y)[0] or np.shape(p) != np.shape(r.p):
+        return none
+    rx = np.asarray(r.x, float)
+    ys = y if (x.shape == rx.shape and np.array_equal(x, rx)) else np.array([np.interp(rx, x, row) for row in y])
+    d = np.concatenate([np.ravel(np.asarray(r.y, float) - ys), np.asarray(r.p, float) - p])
+    return dict(seed_defect=float(np.max(np.abs(d))), seed_defect_rms=float(np.sqrt(np.mean(d ** 2))))
