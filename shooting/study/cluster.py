@@ -55,7 +55,8 @@ class SerialClient:
     scheduler = "serial (this process)"
     workers = 1
 
-    def submit(self, fn, *args, key=None, **kw):
+    def submit(self, fn, *args, key=None, priority=0, **kw):
+        """``fn(*args, **kw)`` now; ``priority`` is Dask's and means nothing here (submission order)."""
         args = [a.result() if isinstance(a, Done) else a for a in args]
         kw = {k: (v.result() if isinstance(v, Done) else v) for k, v in kw.items()}
         try:
@@ -74,8 +75,8 @@ class _DaskClient:
     def __init__(self, client, description: str, workers: int):
         self.client, self.scheduler, self.workers = client, description, workers
 
-    def submit(self, fn, *args, key=None, **kw):
-        return self.client.submit(fn, *args, key=key, pure=False, **kw)
+    def submit(self, fn, *args, key=None, priority=0, **kw):
+        return self.client.submit(fn, *args, key=key, pure=False, priority=priority, **kw)
 
     @staticmethod
     def as_completed(futures):

@@ -21,7 +21,7 @@ from ..models.config import DEFAULT
 from ..problems.cruise import ARC_NAMES, CASES, ROUTES, CruiseStatus, SolveOptions, solve_case, solve_free_range
 from ..problems.cruise.solve import finish_case
 from ..problems.paper import CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT
-from .cluster import SerialClient, open_client
+from .cluster import open_client
 from .output import dumps, format_table
 
 __all__ = ["run_exact", "PRIORITY", "solve_all", "solve_extras", "format_report", "format_extras", "format_result",
@@ -205,10 +205,8 @@ PRIORITY = {"case": 30, "finish": 20, "relaxed": 10, "free-range": 10}
 
 
 def _submit(client, kind, fn, *args, key):
-    """``client.submit`` with the priority of ``kind`` (:data:`PRIORITY`) on a Dask client; the
-    serial client runs in submission order (the chain first) and takes no priority."""
-    kw = {} if isinstance(client, SerialClient) else {"priority": PRIORITY[kind]}
-    return client.submit(fn, *args, key=key, **kw)
+    """``client.submit`` with the priority of ``kind`` (:data:`PRIORITY`)."""
+    return client.submit(fn, *args, key=key, priority=PRIORITY[kind])
 
 
 def run_exact(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, progress=None, cases=None,

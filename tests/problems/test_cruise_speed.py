@@ -215,7 +215,7 @@ def test_exact_stage_priorities_chain_then_finish_then_extras(monkeypatch, tmp_p
     monkeypatch.setattr(exact, "task_relaxed", lambda name, *a, **k: {"case": name, "success": True})
     monkeypatch.setattr(exact, "task_free_range", lambda name, *a, **k: {"case": name, "success": True})
     monkeypatch.setattr(exact, "write_outputs", lambda res, d: None)
-    results, found = exact.run_exact(out_dir=str(tmp_path), jobs=1)  # SerialClient: no priority keyword
+    results, found = exact.run_exact(out_dir=str(tmp_path), jobs=1)  # SerialClient: priority ignored
     assert set(found["relaxed"]) and set(found["free_range"]) and all(r["success"] for r in results.values())
 
     seen = []
