@@ -20,9 +20,16 @@ hits every variant):
 * ``+range-secant``: the secant predictor of the r_f continuations, in ln r_f, with the step
   aimed at the secant zero of R and the free-r_f solve seeded by interpolation
   (``RANGE_PREDICTOR = "secant"``).
+* ``+early-stop``: ``+secant`` (the default r_f predictor, "none") with the engine's early stop
+  of a Newton solve whose observed rate cannot reach tol within its budget (``solve_bvp``'s
+  ``early_stop=True``, the default, in every solve of ``shoot.ENGINE_OPTIONS``); every other
+  variant runs with ``early_stop=False``.
 
 Solves: ``p1`` the seed route of P1; ``p2`` the route of P2 from P1 (model change, re-phasing,
-mean-Mach continuation); ``p1-us1976`` P1's re-solve under the 1976 standard; ``p1-floquet`` the
+mean-Mach continuation); ``p2-compare``, ``p3-compare`` the comparison of P2 (P3) with its
+parameterized optimum (:func:`~shooting.problems.cruise.compare.compare_with_parameterized`:
+continuations to its energy level, the smooth-model comparison, the re-solve under the 1976
+standard at that level); ``p1-us1976`` P1's re-solve under the 1976 standard; ``p1-floquet`` the
 assessment and Floquet multipliers of P1 (right-hand side evaluations only); ``p1-free-range``,
 ``p2-free-range``, ``p3-free-range`` the free-r_f variants (continuation in r_f from the
 fixed-r_f solution, :func:`~shooting.problems.cruise.solve_free_range`); ``p4`` P4's default
@@ -42,19 +49,21 @@ import time
 
 import numpy as np
 
-VARIANTS = {"before": ("complex", False, "engine", "none", "none"),
-            "+alpha": ("real", False, "engine", "none", "none"),
-            "+shared": ("real", True, "engine", "none", "none"),
-            "+jacobian": ("real", True, "assembled", "none", "none"),
-            "+secant": ("real", True, "assembled", "secant", "none"),
-            "+range-secant": ("real", True, "assembled", "secant", "secant")}
+VARIANTS = {"before": ("complex", False, "engine", "none", "none", False),
+            "+alpha": ("real", False, "engine", "none", "none", False),
+            "+shared": ("real", True, "engine", "none", "none", False),
+            "+jacobian": ("real", True, "assembled", "none", "none", False),
+            "+secant": ("real", True, "assembled", "secant", "none", False),
+            "+range-secant": ("real", True, "assembled", "secant", "secant", False),
+            "+early-stop": ("real", True, "assembled", "secant", "none", True)}
 
 
 def _set(variant):
     from shooting.problems.cruise import continuation, ocp, shoot
 
     (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
-     continuation.RANGE_PREDICTOR) = VARIANTS[variant]
+     continuation.RANGE_PREDICTOR, early) = VARIANTS[variant]
+    shoot.ENGINE_OPTIONS["early_stop"] = early
 
 
 def _route(name, prev, seeds):
@@ -88,6 +97,17 @@ def _us1976(prev):
     u = out["us1976"]
     return dict(status=0 if u["success"] else 3, success=u["success"], niter=u["iterations"], nfev=None, njev=None,
                 J_kg_m=u.get("J_kg_m"))
+
+
+def _compare(prev):
+    from shooting.problems.cruise.compare import compare_with_parameterized
+
+    out = compare_with_parameterized(prev)
+    ok = bool(out.get("success"))
+    return dict(status=0 if ok else 4, success=ok, niter=None, nfev=None, njev=None,
+                J_kg_m=out.get("J_exact_us1976_kg_m"), message=str(out.get("message", ""))[:160],
+                J_exact_smooth_kg_m=out.get("J_exact_smooth_kg_m"),
+                J_smooth_model_kg_m=(out.get("smooth") or {}).get("J_exact_kg_m"))
 
 
 def _floquet(prev):
@@ -127,6 +147,8 @@ def run_one(kind, sols, seeds):
         return _engine_row(*_route("periodic-P2", p1, seeds))
     if kind == "p1-us1976":
         return _us1976(p1)
+    if kind.endswith("-compare"):
+        return _compare(sols["periodic-" + kind.split("-")[0].upper()])
     if kind == "p1-floquet":
         return _floquet(p1)
     if kind.endswith("-free-range"):
@@ -145,7 +167,7 @@ def bench(solves, repeat, names=None):
     from shooting.problems.cruise import continuation, ocp, shoot
 
     defaults = (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
-                continuation.RANGE_PREDICTOR)
+                continuation.RANGE_PREDICTOR, dict(shoot.ENGINE_OPTIONS))
     seeds, sols = {}, {}
     names = list(names or VARIANTS)
     _set(names[0])
@@ -153,7 +175,7 @@ def bench(solves, repeat, names=None):
     need = {"periodic-P1"}
     if any(k.startswith("p2-") for k in solves):
         need.add("periodic-P2")
-    if any(k in ("p3-free-range", "p4") for k in solves):
+    if any(k in ("p3-free-range", "p4", "p3-compare") for k in solves):
         need |= {"periodic-P2", "periodic-P3"}
     for name in ("periodic-P1", "periodic-P2", "periodic-P3"):
         if name in need:
@@ -170,7 +192,9 @@ def bench(solves, repeat, names=None):
                 rows.append(dict(solve=kind, variant=v, round=rnd, seconds=time.perf_counter() - t0, **row))
                 print(rows[-1], flush=True)
     (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
-     continuation.RANGE_PREDICTOR) = defaults  # the module defaults again
+     continuation.RANGE_PREDICTOR, engine_options) = defaults  # the module defaults again
+    shoot.ENGINE_OPTIONS.clear()
+    shoot.ENGINE_OPTIONS.update(engine_options)
     return rows
 
 

@@ -17,8 +17,9 @@ Strategies (methods of :class:`_Newton`, one pass of :meth:`_Newton.iteration` e
 -------------------------------------------------------------------------------------
 start, place_for_speed, condition_initial
     node placement for speed, then an integrable, well-conditioned first Jacobian
-termination
-    the convergence test and the iteration budget
+termination, hopeless
+    the convergence test and the iteration budget; an early stop when the observed
+    linear rate of the full steps cannot reach ``tol`` within the budget
 damped_step, line_search, accept
     the damped (or full) Newton step; ``accept`` keeps the Jacobian after a fast
     contraction (Jacobian reuse, simplified Newton) or asks for a fresh one
@@ -56,7 +57,13 @@ class NewtonOptions:
     ``|F|`` is above ``stall_factor`` times its value ``stall_window`` steps
     earlier (0 disables the test); ``handover``: when damping fails before any
     step was accepted from the guess, end with ``NO_PROGRESS`` at once instead of
-    trust-region steps (``solve_bvp`` sets it when a fallback will run).
+    trust-region steps (``solve_bvp`` sets it when a fallback will run);
+    ``early_stop``: end with ``MAX_ITER`` as soon as the iteration provably cannot
+    meet ``tol`` within ``max_iter`` at its observed rate (:func:`_hopeless`: at least
+    ``early_rates`` successive full steps, the fastest of their contraction rates
+    ``>= early_rate_min``, and the iterations that rate needs more than
+    ``early_slack`` times those left; for trust-region steps, :func:`_crawl`: the mean
+    factor by which ``|F|`` falls per step over ``early_rates`` steps ``>= early_crawl_min``).
     """
 
     tol: float = 1e-8
@@ -77,6 +84,11 @@ class NewtonOptions:
     stall_window: int = 10
     stall_factor: float = 0.5
     handover: bool = False
+    early_stop: bool = True
+    early_rates: int = 3
+    early_rate_min: float = 0.3
+    early_slack: float = 1.5
+    early_crawl_min: float = 0.8
 
 
 def _wnorm(v, w):
@@ -151,6 +163,8 @@ class _Newton:
         self.radius = None
         self.tr_norms = []  # |F| at the start of each trust-region step since damping failed
         self.moved = False  # a step was accepted since the (re)start from the guess
+        self.full_step = False  # the iterate was reached by a full (undamped) step
+        self.corrections = []  # (z, |dz|) of the iterates reached by full steps in a row
 
     # -- helpers -------------------------------------------------------------
     def evaluate(self, z, jac, trial=False):
@@ -324,7 +338,34 @@ class _Newton:
             return self.out(Status.CONVERGED, "", z, ev)
         if self.niter >= opts.max_iter:
             return self.out(Status.MAX_ITER, f"{self.niter} iterations", z, ev)
-        return None
+        return self.hopeless(float(np.max(np.abs(dz) * w)) if dz.size else 0.0)
+
+    def hopeless(self, d):
+        """Record the scaled correction ``d`` of the iterate; the early-stop Outcome, else None.
+
+        The corrections of iterates reached by full steps in a row (same nodes) give
+        the observed rate of linear convergence (:func:`_hopeless`); a kinked
+        right-hand side or an inexact Jacobian shows as a rate far from Newton's.
+        """
+        opts, z = self.opts, self.z
+        c = self.corrections
+        if c and c[-1][0] is z:
+            c[-1] = (z, d)  # the same iterate with a fresh Jacobian
+        elif self.full_step and c and c[-1][0].size == z.size:
+            c.append((z, d))
+        else:
+            c[:] = [(z, d)]
+        if not opts.early_stop:
+            return None
+        left = opts.max_iter - self.niter
+        need = _hopeless([e[1] for e in c], opts.tol, left, opts.early_rates, opts.early_rate_min,
+                         opts.early_slack)
+        if need is None:
+            return None
+        rate = need[1]
+        return self.out(Status.MAX_ITER, f"stopped early after {self.niter} of max_iter={opts.max_iter} "
+                        f"iterations: converging linearly at rate {rate:.2f}, about {need[0]:.0f} more needed "
+                        f"to reach tol={opts.tol:.1e} from {d:.1e}", self.z, self.ev)
 
     def split_ill_conditioned(self, segs):
         """Split the segments ``segs`` whose transition matrix grew beyond ``max_growth``."""
@@ -420,6 +461,7 @@ class _Newton:
         opts = self.opts
         self.z, self.ev = zt, evt
         self.moved = True
+        self.full_step = lam == 1.0
         self.last_theta = theta if lam == 1.0 else None
         if evt.J is not None:
             self.lam_next = 1.0
@@ -438,7 +480,7 @@ class _Newton:
         self.log("info", f"iteration {self.niter}: damped Newton failed on {self.sh.m} placed nodes, "
                  f"restarting from the guess on the {sh0.m} given nodes")
         self.sh, self.place, self.placed = sh0, False, False
-        self.moved = False
+        self.moved = self.full_step = False
         sh0.warm = None
         z, ev = self.start(z0)
         if isinstance(ev, Outcome):
@@ -460,6 +502,9 @@ class _Newton:
             w_ = self.opts.stall_window
             return self.out(Status.NO_PROGRESS, f"trust-region steps stalled: residual norm "
                             f"{self.tr_norms[-1 - w_]:.3e} -> {nF:.3e} in {w_} steps", z, ev)
+        crawl = self.crawling(nF)
+        if crawl is not None:
+            return crawl
         zt, evt, self.radius, full = self.dogleg(z, ev, dz, w, self.radius)
         if evt is None:
             if self.radius < 1e-6 * np.sqrt(z.size):
@@ -469,10 +514,30 @@ class _Newton:
                 self.radius, self.lam_next = None, 1.0
             return None
         self.z, self.ev = zt, evt
+        self.full_step = False
         if full:
             self.radius = None  # the Newton step fits: back to damped Newton
             self.lam_next = 1.0
         return self.refresh()
+
+    def crawling(self, nF):
+        """The early-stop Outcome when the trust-region steps reduce ``|F|`` too slowly to reach
+        ``tol`` within the budget (:func:`_crawl`), else None."""
+        opts = self.opts
+        if not opts.early_stop:
+            return None
+        left = opts.max_iter - self.niter
+        need = _crawl(self.tr_norms, opts.tol * np.sqrt(self.z.size), left, opts.early_rates,
+                      opts.early_crawl_min, opts.early_slack)
+        if need is None:
+            return None
+        if self.lin.singular:  # the crawl of a singular system: say that, as node insertion would
+            return self.out(Status.SINGULAR, f"reciprocal condition number {self.lin.rcond:.1e}", self.z, self.ev)
+        w_ = opts.early_rates
+        return self.out(Status.MAX_ITER, f"stopped early after {self.niter} of max_iter={opts.max_iter} "
+                        f"iterations: trust-region steps reduce the residual norm by a factor {need[1]:.3f} "
+                        f"a step ({self.tr_norms[-1 - w_]:.3e} -> {nF:.3e} in {w_}), about {need[0]:.0f} "
+                        f"more needed", self.z, self.ev)
 
     def dogleg(self, z, ev, dz, w, radius):
         """One dogleg trust-region trial on ``|F|^2/2`` in the scaled variables ``z w``.
@@ -516,6 +581,47 @@ class _Newton:
             return self.out(Status.NO_PROGRESS, f"residual norm {nF:.3e} after {self.niter} iterations", z, ev)
         self.z = self.split(z, segs, "no progress")
         return self.refresh()
+
+
+def _hopeless(d, tol, left, count, rate_min, slack):
+    """Whether the scaled corrections ``d`` (oldest first) of successive full steps show a linear
+    rate too slow to reach ``tol`` in ``left`` iterations: ``(iterations needed, rate)`` or None.
+
+    Only a steady linear phase is judged: each of the last ``count`` ratios ``d[i+1] / d[i]`` in
+    ``[rate_min, 1)`` (a correction that grows is no rate: far from the solution, where the
+    residual may still fall).  The rate is the fastest of them (the optimistic one: a Newton
+    iteration that turns quadratic only gets faster); no stop when the iterations it needs,
+    ``log(tol / d[-1]) / log(rate)``, are at most ``slack * left``.
+    """
+    if len(d) <= count or left <= 0 or d[-1] <= tol:
+        return None
+    last = np.asarray(d[-count - 1:], float)
+    if np.any(last[:-1] <= 0):
+        return None
+    rates = last[1:] / last[:-1]
+    rate = float(np.min(rates))
+    if rate < rate_min or np.max(rates) >= 1.0:
+        return None
+    need = float(np.log(tol / last[-1]) / np.log(rate))
+    return (need, rate) if need > slack * left else None
+
+
+def _crawl(norms, target, left, count, rate_min, slack):
+    """Whether the residual norms ``norms`` of the trust-region steps (oldest first) fall too
+    slowly to reach ``target`` in ``left`` iterations: ``(iterations needed, rate)`` or None.
+
+    The rate is the mean factor per step over the last ``count`` steps; judged only when it is
+    at least ``rate_min`` (a crawl; a faster fall is heading for the Newton phase), and a stop
+    when ``log(target / norms[-1]) / log(rate)`` exceeds ``slack * left`` (a rate of 1 or more:
+    no progress at all).
+    """
+    if len(norms) <= count or left <= 0 or norms[-1] <= target or norms[-1 - count] <= 0:
+        return None
+    rate = float((norms[-1] / norms[-1 - count]) ** (1.0 / count))
+    if rate < rate_min:
+        return None
+    need = np.inf if rate >= 1.0 else float(np.log(target / norms[-1]) / np.log(rate))
+    return (need, rate) if need > slack * left else None
 
 
 def _stalled(norms, window, factor):

@@ -122,6 +122,7 @@ class Settings:
     derived_newton_tol: bool = False  # the Newton tolerance follows rtol
     derived_bc_tol: bool = False  # bc_tol follows the Newton tolerance
     integrator: str = "auto"  # "auto", "dop853" or "radau" (_shooting.INTEGRATORS)
+    early_stop: bool = True  # Newton stops once its observed rate cannot reach tol within max_iter
 
 
 def _integer(name, v, lo):
@@ -132,7 +133,7 @@ def _integer(name, v, lo):
 
 def check_options(*, method, root_methods, tol, bc_tol, rtol, atol, max_growth, max_iter, max_steps,
                   max_nodes, fallback, verbose, refine, steps_per_segment, reuse_jacobian, root_options,
-                  fallback_methods, newton_tol="tol", integrator="auto"):
+                  fallback_methods, newton_tol="tol", integrator="auto", early_stop=True):
     """The options of ``solve_bvp`` checked and normalized into :class:`Settings`.
 
     ``root_methods``: the accepted methods besides ``"newton"``;
@@ -171,7 +172,7 @@ def check_options(*, method, root_methods, tol, bc_tol, rtol, atol, max_growth, 
                     max_iter=max_iter, max_steps=max_steps, max_nodes=max_nodes, fallback=methods,
                     verbose=verbose, refine=bool(refine), steps_per_segment=steps_per_segment,
                     reuse_jacobian=bool(reuse_jacobian), root_options=root_options, rms_tol=rms_tol,
-                    integrator=integrator, **derived)
+                    integrator=integrator, early_stop=bool(early_stop), **derived)
 
 
 def check_state_names(state_names, n):

@@ -35,7 +35,7 @@ __all__ = ["solve_bvp", "ROOT_METHODS"]
 def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3, max_nodes=1000,
               verbose=0, bc_tol=None, *, method="newton", rtol=None, atol=None, newton_tol=None, max_iter=50,
               max_steps=10000, switches=None, refine=True, max_growth=1e4, steps_per_segment=None,
-              reuse_jacobian=True, root_options=None, fallback=True,
+              reuse_jacobian=True, root_options=None, fallback=True, early_stop=True,
               sinks=None, telemetry=None, trajectory=False, state_names=None, x_name="x", name=None,
               problem_info=None, model=None, integrator="auto"):
     """Solve a two-point boundary-value problem by multiple shooting.
@@ -146,6 +146,15 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
         cut into ``ceil(1.5 log g / log max_growth)`` equal pieces.
     root_options : dict, optional
         ``options`` passed to :func:`scipy.optimize.root`.
+    early_stop : bool
+        ``method="newton"``: end with ``status`` MAX_ITER (the message says
+        "stopped early" and why) as soon as the iteration cannot meet ``tol``
+        within ``max_iter`` at the rate it shows: full Newton steps whose scaled
+        corrections shrink steadily by a factor of 0.3 to 1 per step, or
+        trust-region steps that reduce ``|F|`` by less than 20 % a step, over 3
+        steps, with more than 1.5 times the remaining iterations needed at that
+        rate (docs/engine.md, "Early stop").  The fallback then runs as after
+        any MAX_ITER.  False: always use the whole budget.
     fallback : bool, str or sequence of str
         Last resort of ``method="newton"``, run only after it failed (max_iter,
         singular, no_progress, max_nodes, or an integration failure after the
@@ -191,7 +200,7 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
         max_growth=max_growth, max_iter=max_iter, max_steps=max_steps, max_nodes=max_nodes,
         fallback=fallback, verbose=verbose, refine=refine, steps_per_segment=steps_per_segment,
         reuse_jacobian=reuse_jacobian, root_options=root_options, fallback_methods=fallback_methods,
-        newton_tol=newton_tol, integrator=integrator)
+        newton_tol=newton_tol, integrator=integrator, early_stop=early_stop)
     check_state_names(tel.state_names, y.shape[0])
     sh, y, p = _shooting_system(fun, bc, fun_jac, bc_jac, x, y, p, switches, settings)
     sh.start_projection = prob.projection
@@ -301,7 +310,7 @@ def _newton_options(s):
                                  max_growth=s.max_growth, refine=s.refine,
                                  steps_per_segment=s.steps_per_segment,
                                  theta_reuse=0.1 if s.reuse_jacobian else 0.0,
-                                 xtol=min(1e-12, 1e-2 * s.tol))
+                                 xtol=min(1e-12, 1e-2 * s.tol), early_stop=s.early_stop)
 
 
 def _solve(sh, z0, settings, record):

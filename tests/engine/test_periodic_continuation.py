@@ -206,7 +206,8 @@ def test_fallback_disabled_keeps_the_failure():
     pr = ex.van_der_pol(5.0, m=20, guess_mu=1.0, period_guess=7.5)
     res = solve_bvp(**pr.args(True), max_iter=10, fallback=False)
     assert not res.success and res.status == Status.MAX_ITER and res.fallback is None
-    assert res.niter == 10
+    # the budget ran out, or would have at the observed rate (the early stop says so)
+    assert res.niter == 10 or (res.niter < 10 and "stopped early" in res.message)
 
 
 def test_fallback_that_fails_reports_the_first_failure():

@@ -52,8 +52,11 @@ def test_van_der_pol_mu5_hands_over_at_the_guess():
 
 def test_van_der_pol_mu5_without_fallback_keeps_the_trust_region():
     pr = ex.van_der_pol(5.0, m=20, period_guess=7.5)
-    res = solve_bvp(**pr.args(True), fallback=False, max_iter=8)
+    res = solve_bvp(**pr.args(True), fallback=False, max_iter=8, early_stop=False)
     assert res.status == Status.MAX_ITER and res.niter == 8  # trust-region steps, no hand-over
+    # with the early stop (the default) the crawl of those steps ends the solve sooner
+    es = solve_bvp(**pr.args(True), fallback=False, max_iter=8)
+    assert es.status == Status.MAX_ITER and es.niter < 8 and "trust-region steps reduce" in es.message
 
 
 def test_kepler_from_a_circle():
