@@ -12,7 +12,14 @@ Stiff rows (``--stiff-only`` runs just those): scipy's shock layer (eps 1e-3) an
 layer (eps 1e-4) at scipy's defaults (tol 1e-3) for both solvers with each ``integrator``, and
 scipy at the loosest tol reaching our error.
 
-Usage: ``python runs/bench_engine.py [--repeat 7] [--quick] [--stiff-only]``
+Stiff variants (``--stiff-variants``): the same stiff problems (analytic Jacobian, ``integrator``
+auto and radau) with the Radau integrator's module switches (``_implicit.NEWTON_START``,
+``_implicit.PHI_SCALE``) set one change at a time, interleaved in one process: ``zero+elementwise``
+(the Newton iteration of each step started from zero, ``Phi``'s error per entry at ``rtol``: the
+algorithm before), ``extrapolated+elementwise``, ``extrapolated+column`` (the default); the
+ratio of each to the first.  Merged into the JSON as ``stiff_variant_rows``.
+
+Usage: ``python runs/bench_engine.py [--repeat 7] [--quick] [--stiff-only] [--stiff-variants]``
 """
 from __future__ import annotations
 
@@ -249,13 +256,60 @@ def bench_stiff(repeat, integrators=("auto", "radau", "dop853")):
     return rows
 
 
+#: (name, NEWTON_START, PHI_SCALE) of ``--stiff-variants``, each adding one change
+STIFF_VARIANTS = [("zero+elementwise", "zero", "elementwise"),
+                  ("extrapolated+elementwise", "extrapolated", "elementwise"),
+                  ("extrapolated+column", "extrapolated", "column")]
+
+
+def bench_stiff_variants(repeat, integrators=("auto", "radau")):
+    """The Radau switches one change at a time on the stiff problems (analytic Jacobian)."""
+    from shooting.engine import _implicit
+    saved = (_implicit.NEWTON_START, _implicit.PHI_SCALE)
+    rows = []
+    try:
+        for name, fun, jac, bc, x, exact in _stiff_problems():
+            y = np.zeros((2, x.size))
+            xx = np.linspace(x[0], x[-1], 2001)
+            for integ in integrators:
+                def run(variant):
+                    _implicit.NEWTON_START, _implicit.PHI_SCALE = variant[1], variant[2]
+                    f = _Counted(fun)
+                    return solve_bvp(f, bc, x, y, fun_jac=jac, integrator=integ), f.n
+                first = [run(v) for v in STIFF_VARIANTS]
+                times = _best_time([lambda v=v: run(v) for v in STIFF_VARIANTS], repeat)
+                for v, (res, nf), t in zip(STIFF_VARIANTS, first, times):
+                    e = float(np.abs(res.sol(xx)[0] - exact(xx)).max()) if res.success else float("inf")
+                    row = {"problem": name, "integrator": integ, "variant": v[0], "newton_start": v[1],
+                           "phi_scale": v[2], "time_s": t, "fun_calls": nf, "error": e,
+                           "status": int(res.status), "nfev": int(res.nfev), "nodes": int(res.x.size),
+                           "time_ratio_to_first": t / times[0]}
+                    rows.append(row)
+                    print(f"{name:26s} {integ:6s} {v[0]:26s} {t * 1e3:8.1f} ms calls {nf:6d} err {e:8.1e} "
+                          f"nfev {res.nfev:3d} m {res.x.size:4d} | time / first {t / times[0]:.3f}")
+    finally:
+        _implicit.NEWTON_START, _implicit.PHI_SCALE = saved
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7, help="timing rounds (best of)")
     ap.add_argument("--quick", action="store_true", help="one accuracy level, 3 rounds")
     ap.add_argument("--stiff-only", action="store_true",
                     help="only the stiff rows (merged into an existing JSON's other rows)")
+    ap.add_argument("--stiff-variants", action="store_true",
+                    help="only the Radau switches on the stiff problems (merged into an existing JSON)")
     args = ap.parse_args(argv)
+    if args.stiff_variants:
+        variants = bench_stiff_variants(min(args.repeat, 3))
+        old = json.loads(OUT.read_text()) if OUT.exists() else {}
+        old["stiff_variant_rows"] = variants
+        old.setdefault("environment", {})["stiff_variants_load_average"] = list(os.getloadavg())
+        OUT.parent.mkdir(parents=True, exist_ok=True)
+        OUT.write_text(json.dumps(old, indent=2))
+        print(f"wrote {OUT}")
+        return 0
     if args.stiff_only:
         stiff = bench_stiff(min(args.repeat, 3))
         old = json.loads(OUT.read_text()) if OUT.exists() else {}

@@ -24,16 +24,23 @@ Why Radau IIA 5 (Hairer and Wanner, *Solving Ordinary Differential Equations II*
 
 Per step and segment: the Jacobian ``J`` at ``(tau_n, y_n)``; the inverses of the
 real ``(mu / dt) I - J`` and complex ``(mu_c / dt) I - J`` matrices (the eigen
-decomposition of ``A^{-1}``, batched ``numpy.linalg.inv``); the simplified Newton
-iteration of the collocation system (one vectorized call of ``fun`` for the three
-stages of all running segments per iteration, at most ``NEWTON_MAXITER``, stopped
-by the predicted contraction); Hairer's error estimate (filtered by
-``((mu / dt) I - J)^{-1}``, embedded order 3, step factor ``err^(-1/4)``); on
-acceptance one call of ``fun_jac`` at the three stages (with sensitivities) or at
-``y_{n+1}`` (without).  Dense output: a polynomial through the stages and its
-derivative (a quartic: the three stages and the slope at the start).  The coefficients are those of Hairer and Wanner (also scipy's table).
+decomposition of ``A^{-1}``, batched ``numpy.linalg.inv``), combined into one real
+block-diagonal ``(3n, 3n)`` matrix per segment; the simplified Newton iteration of the
+collocation system (one vectorized call of ``fun`` for the three stages of all running
+segments per iteration, at most ``NEWTON_MAXITER``, stopped by the predicted contraction),
+started from the previous step's collocation polynomial continued over the new step (as
+RADAU5 and scipy do: two iterations per step where a zero start takes three or four);
+Hairer's error estimate (filtered by ``((mu / dt) I - J)^{-1}``, embedded order 3, step
+factor ``err^(-1/4)``); with sensitivities, the error of ``Phi`` relative to the size of
+each of its columns (:func:`_sensitivity_error`); on acceptance one call of ``fun_jac`` at
+the three stages (with sensitivities) or at ``y_{n+1}`` (without).  Dense output: a
+polynomial through the stages and its derivative (a quartic: the three stages and the slope
+at the start).  The coefficients are those of Hairer and Wanner (also scipy's table).
+Arrays of stages are segment-major, ``(na, 3, n)``.
 """
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -56,15 +63,33 @@ T = np.array([[0.09443876248897524, -0.14125529502095421, 0.03002919410514742],
 TI = np.array([[4.17871859155190428, 0.32768282076106237, 0.52337644549944951],
                [-4.17871859155190428, -0.32768282076106237, 0.47662355450055044],
                [0.50287263494578682, -2.57192694985560522, 0.59603920482822492]])
-TI_REAL = TI[0]
-TI_COMPLEX = TI[1] + 1j * TI[2]
 #: dense output: ``y(s) = y_n + q_1 s + q_2 s^2 + q_3 s^3 + q_4 s^4`` with ``q_1 = dt f(y_n)``
 #: and ``(q_2, q_3, q_4) = V^{-1} (Z - C q_1)`` through the three stages (``V_ij = c_i^(j+2)``):
 #: the collocation values plus the slope at the start, so ``sol(x_i, 1) = f(x_i, y_i)`` at nodes
 V_INV = np.linalg.inv(C[:, None] ** np.arange(2, 5)[None, :])
+#: the collocation polynomial ``u(s) = sum_k P_k s^k`` (k = 1, 2, 3) through ``u(0) = 0`` and the
+#: stage increments ``u(c_i) = Z_i``: ``P = P_INV Z``; it starts the next step's Newton iteration
+P_INV = np.linalg.inv(C[:, None] ** np.arange(1, 4)[None, :])
+_POWERS = np.arange(1, 4)[None, None, :]
+_I3 = np.arange(3)
 NEWTON_MAXITER = 6
 ORDER_EXP = -0.25  # step-size exponent of the embedded order-3 estimate
 _MIN_FACTOR, _MAX_FACTOR = 0.2, 10.0
+#: relative tolerance of ``Phi`` (:func:`_sensitivity_error`, at least ``rtol``).  ``Phi`` is the
+#: exact derivative of the discrete map at any step size (Newton sees the Jacobian of the residual
+#: it evaluates); its error is controlled only so that the discrete map stays a faithful flow on
+#: unstable modes (growth is seen and cut), for which a coarse accuracy suffices: Radau's
+#: stability function reproduces ``e^z`` to 2e-4 at ``z = h lambda = 1`` and to 1.5 % at 2, and
+#: fails beyond ``z ~ 3``.  Measured with 1e-6 / 1e-4 / 1e-3 / 1e-2: the shock layer under auto
+#: 4745 / 4665 / 4667 / 4667 calls of fun, the boundary layer under radau 659 / 466 / 400 / 362,
+#: the decaying half of the shock layer (one segment, test_stiff.py) 43 steps at 1e-4, 32 at 1e-3
+PHI_RTOL = 1e-3
+#: ``"column"`` (default): ``Phi``'s error relative to each column's size (:func:`_sensitivity_error`);
+#: ``"elementwise"``: each entry relative to itself at ``rtol`` (the scaling before; for benchmarks)
+PHI_SCALE = "column"
+#: ``"extrapolated"`` (default): the Newton iteration starts from the previous step's collocation
+#: polynomial (:func:`_extrapolated`); ``"zero"``: from ``Z = 0`` (before; for benchmarks)
+NEWTON_START = "extrapolated"
 
 
 class RadauDense:
@@ -142,10 +167,10 @@ def radau_dense_from_kept(kept):
 
 
 def _dense_coefficients(Z, q1):
-    """``Q`` (na, n, 4) of :class:`RadauDense` from the stage increments ``Z`` (3, na, n) and the
+    """``Q`` (na, n, 4) of :class:`RadauDense` from the stage increments ``Z`` (na, 3, n) and the
     start slope ``q1 = dt f(y_n)`` (na, n)."""
-    rest = np.einsum("ji,imn->mnj", V_INV, Z - C[:, None, None] * q1[None])
-    return np.concatenate([q1[:, :, None], rest], axis=2)
+    rest = np.matmul(V_INV, Z - C[None, :, None] * q1[:, None, :])  # (na, 3, n)
+    return np.concatenate([q1[:, :, None], rest.transpose(0, 2, 1)], axis=2)
 
 
 def _rms(v):
@@ -154,24 +179,55 @@ def _rms(v):
 
 
 def _inverses(J, h):
-    """Inverses of ``(mu / h) I - J`` (real, (M, n, n)) and ``(mu_c / h) I - J`` (complex)."""
+    """The inverses of the simplified Newton matrices of all segments.
+
+    Parameters
+    ----------
+    J : (na, n, n) ndarray
+        ``df/dy`` (normalized time) at the start of the step.
+    h : (na,) ndarray
+        Step lengths.
+
+    Returns
+    -------
+    inv_r : (na, n, n) ndarray
+        ``((mu / h) I - J)^{-1}`` (also the filter of the error estimate).
+    L : (na, 3n, 3n) ndarray
+        The inverse of the transformed (real-block-diagonal) Newton matrix: ``inv_r`` and the
+        real form ``[[Re, -Im], [Im, Re]]`` of ``((mu_c / h) I - J)^{-1}``; it maps the
+        transformed residual to the correction ``dW`` (both (3n,) in the order ``W_1, W_2, W_3``).
+    """
     n = J.shape[1]
     eye = np.eye(n)
-    real = np.linalg.inv(MU_REAL / h[:, None, None] * eye - J)
+    inv_r = np.linalg.inv(MU_REAL / h[:, None, None] * eye - J)
     cplx = np.linalg.inv(MU_COMPLEX / h[:, None, None] * eye - J)
-    return real, cplx
+    L = np.zeros((J.shape[0], 3 * n, 3 * n))
+    L[:, :n, :n] = inv_r
+    L[:, n:2 * n, n:2 * n] = L[:, 2 * n:, 2 * n:] = cplx.real
+    L[:, n:2 * n, 2 * n:] = -cplx.imag
+    L[:, 2 * n:, n:2 * n] = cplx.imag
+    return inv_r, L
 
 
-def _stage_call(fun, tau, h, y, Z, idx):
-    """``fun`` at the three stages of the segments ``idx`` in one call; returns (3, len(idx), n)."""
-    na, n = y.shape
-    t = np.concatenate([tau + c * h for c in C])
-    Y = (y[None] + Z).reshape(3 * na, n)
-    return fun(t, Y, np.tile(idx, 3)).reshape(3, na, n)
+@functools.lru_cache(maxsize=16)
+def _mu_block(n):
+    """``(3n, 3n)``: ``h`` times the transformed Newton matrix's diagonal, ``diag(mu, [[a, -b], [b, a]])``
+    (``mu_c = a + i b``), so that the W-term of the transformed residual is ``W @ _mu_block(n).T / h``."""
+    eye = np.eye(n)
+    K = np.zeros((3 * n, 3 * n))
+    K[:n, :n] = MU_REAL * eye
+    K[n:2 * n, n:2 * n] = K[2 * n:, 2 * n:] = MU_COMPLEX.real * eye
+    K[n:2 * n, 2 * n:] = -MU_COMPLEX.imag * eye
+    K[2 * n:, n:2 * n] = MU_COMPLEX.imag * eye
+    return K
 
 
-def _collocation(fun, tau, h, y, Z0, scale, inv_r, inv_c, idx, tol):
+def _collocation(fun, tau, h, y, Z0, scale, L, idx, tol):
     """Simplified Newton iteration of the collocation system of all segments together.
+
+    The iteration of RADAU5 in the transformed variables ``W = (T^{-1} x I) Z``: per
+    iteration one call of ``fun`` at the three stages of the running segments, the
+    transformed residual ``(T^{-1} x I) F - diag(mu) W / h`` and the correction ``dW = L r``.
 
     Parameters
     ----------
@@ -181,72 +237,107 @@ def _collocation(fun, tau, h, y, Z0, scale, inv_r, inv_c, idx, tol):
         Start and length of each step.
     y : (na, n) ndarray
         States at the start.
-    Z0 : (3, na, n) ndarray
-        Initial guess of the stage increments.
+    Z0 : (na, 3, n) ndarray
+        Initial guess of the stage increments (:func:`_extrapolated`).
     scale : (na, n) ndarray
         ``atol + rtol |y|``.
-    inv_r, inv_c : (na, n, n) ndarray
+    L : (na, 3n, 3n) ndarray
         From :func:`_inverses`.
     idx : (na,) int ndarray
         Segment numbers (passed to ``fun``).
     tol : float
-        Newton tolerance (scaled norm).
+        Newton tolerance (scaled norm); converged when ``rate / (1 - rate) |dW| < tol``, so
+        after two iterations at least (scipy's rule: a first iteration that converges by
+        Hairer's estimate from the previous step's rate leaves the stiff components less
+        accurate in the dense output, and saves no calls once the start is extrapolated).
 
     Returns
     -------
     converged : (na,) bool
-    Z : (3, na, n) ndarray
+    Z : (na, 3, n) ndarray
     n_iter : (na,) int
     calls : int
         Vectorized calls of ``fun``.
     """
-    na = y.shape[0]
-    W = np.einsum("ij,jmn->imn", TI, Z0)
+    na, n = y.shape
     Z = Z0.copy()
+    W = np.matmul(TI, Z).reshape(na, 3 * n)
+    t_all = (tau[:, None] + h[:, None] * C[None]).reshape(-1)
+    idx_all = np.repeat(idx, 3)
+    KT = _mu_block(n).T  # cached: read only
+    inv_h = 1.0 / h
+    w3 = np.tile(1.0 / scale, 3)  # (na, 3n)
     run = np.ones(na, bool)
     converged = np.zeros(na, bool)
     n_iter = np.zeros(na, int)
     old = np.full(na, np.nan)
-    mr = MU_REAL / h
-    mc = MU_COMPLEX / h
     calls = 0
     for k in range(NEWTON_MAXITER):
-        sel = np.flatnonzero(run)
-        if not sel.size:
+        runs = np.flatnonzero(run)
+        ns = runs.size
+        if not ns:
             break
-        F = _stage_call(fun, tau[sel], h[sel], y[sel], Z[:, sel], idx[sel])
+        if ns == na:
+            sel, t_s, i_s = slice(None), t_all, idx_all
+        else:
+            sel = runs
+            sel3 = (3 * runs[:, None] + np.arange(3)[None]).reshape(-1)
+            t_s, i_s = t_all[sel3], idx_all[sel3]
+        Ws = W[sel]
+        F = fun(t_s, (y[sel][:, None] + Z[sel]).reshape(3 * ns, n), i_s)
         calls += 1
         n_iter[sel] += 1
-        finite = np.all(np.isfinite(F), axis=(0, 2))
-        F = np.where(finite[None, :, None], F, 0.0)
-        Ws = W[:, sel]
-        f_real = np.einsum("i,imn->mn", TI_REAL, F) - mr[sel, None] * Ws[0]
-        f_cplx = np.einsum("i,imn->mn", TI_COMPLEX, F) - mc[sel, None] * (Ws[1] + 1j * Ws[2])
-        d_real = np.einsum("mij,mj->mi", inv_r[sel], f_real)
-        d_cplx = np.einsum("mij,mj->mi", inv_c[sel], f_cplx)
-        dW = np.stack([d_real, d_cplx.real, d_cplx.imag])
-        norm = _rms(np.moveaxis(dW / scale[sel][None], 0, 1).reshape(sel.size, -1))
+        r = np.matmul(TI, F.reshape(ns, 3, n)).reshape(ns, 3 * n) - (Ws @ KT) * inv_h[sel, None]
+        dW = np.matmul(L[sel], r[:, :, None])[:, :, 0]
+        q = dW * w3[sel]
+        norm = np.sqrt(np.einsum("ij,ij->i", q, q) / (3 * n))
         with np.errstate(divide="ignore", invalid="ignore"):
             rate = norm / old[sel]
             has_rate = np.isfinite(rate)
-            bad = ~finite | ~np.isfinite(norm) | (has_rate & ((rate >= 1) | (
+            bad = ~np.isfinite(norm) | (has_rate & ((rate >= 1) | (
                 rate ** (NEWTON_MAXITER - k) / (1 - rate) * norm > tol)))
             good = ~bad
             done = good & ((norm == 0) | (has_rate & (rate / (1 - rate) * norm < tol)))
-        upd = sel[good]
-        W[:, upd] += dW[:, good]
-        Z[:, upd] = np.einsum("ij,jmn->imn", T, W[:, upd])
-        converged[sel[done]] = True
-        run[sel[bad | done]] = False
+        if good.all():
+            W[sel] = Ws + dW
+            Z[sel] = np.matmul(T, W[sel].reshape(ns, 3, n))
+        else:
+            upd = runs[good]
+            W[upd] += dW[good]
+            Z[upd] = np.matmul(T, W[upd].reshape(upd.size, 3, n))
+        converged[runs[done]] = True
+        run[runs[bad | done]] = False
         old[sel] = norm
     return converged, Z, n_iter, calls
 
 
+def _extrapolated(P, hp, h):
+    """Start guess of the stage increments from the previous step's collocation polynomial.
+
+    Parameters
+    ----------
+    P : (na, 3, n) ndarray
+        Coefficients of ``s, s^2, s^3`` of the previous step's polynomial (``P_INV Z``);
+        NaN for segments without a previous step (their guess is zero).
+    hp, h : (na,) ndarray
+        Length of the previous and of the new step.
+
+    Returns
+    -------
+    (na, 3, n) ndarray
+        ``u(1 + c_i h / hp) - u(1)``: the polynomial continued over the new step.
+    """
+    s = 1.0 + C[None, :, None] * (h / hp)[:, None, None]  # (na, 3, 1)
+    powers = s ** _POWERS - 1.0  # (na, 3, 3)
+    Z0 = np.matmul(powers, P)
+    return np.where(np.isfinite(Z0), Z0, 0.0)
+
+
 def _error(fun, tau, y, y_new, f0, Z, h, inv_r, idx, rtol, atol, retry):
-    """Hairer's error estimate per segment, (na,); ``retry``: segments whose last step was
-    rejected get the second, better filtered estimate (one more call of ``fun``)."""
-    ZE = np.einsum("i,imn->mn", E, Z) / h[:, None]
-    err = np.einsum("mij,mj->mi", inv_r, f0 + ZE)
+    """Hairer's error estimate per segment, (na,); ``Z`` (na, 3, n); ``retry``: segments whose last
+    step was rejected get the second, better filtered estimate (one more call of ``fun``)."""
+    ZE = np.matmul(E, Z) / h[:, None]
+    err = np.matmul(inv_r, (f0 + ZE)[:, :, None])[:, :, 0]
     scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
     norm = _rms(err / scale)
     calls = 0
@@ -254,7 +345,7 @@ def _error(fun, tau, y, y_new, f0, Z, h, inv_r, idx, rtol, atol, retry):
     if again.size:
         f1 = fun(tau[again], y[again] + err[again], idx[again])
         calls = 1
-        err2 = np.einsum("mij,mj->mi", inv_r[again], f1 + ZE[again])
+        err2 = np.matmul(inv_r[again], (f1 + ZE[again])[:, :, None])[:, :, 0]
         norm[again] = _rms(err2 / scale[again])
     return np.where(np.isfinite(norm), norm, np.inf), calls
 
@@ -266,9 +357,9 @@ def _sensitivity_step(S, Js, Jps, h):
     ----------
     S : (na, n, c) ndarray
         ``[Phi | G]`` at the start of the step (``c = n + k``).
-    Js : (3, na, n, n) ndarray
+    Js : (na, 3, n, n) ndarray
         ``df/dy`` (normalized time) at the converged stages.
-    Jps : (3, na, n, k) ndarray
+    Jps : (na, 3, n, k) ndarray
         ``df/dp`` there.
     h : (na,) ndarray
 
@@ -282,28 +373,40 @@ def _sensitivity_step(S, Js, Jps, h):
     na, n, c = S.shape
     k = c - n
     hA = h[:, None, None] * A[None]  # (na, 3, 3)
-    Mat = -np.einsum("mij,jmab->miajb", hA, Js)  # (na, 3, n, 3, n)
-    Mat[:, np.arange(3), :, np.arange(3), :] += np.eye(n)
-    G = np.einsum("jmab,mbc->jmac", Js, S)  # (3, na, n, c)
+    Mat = -(hA[:, :, None, :, None] * Js[:, None, :, :, :].transpose(0, 1, 3, 2, 4))  # (na, 3, n, 3, n)
+    Mat[:, _I3, :, _I3, :] += np.eye(n)
+    G = np.matmul(Js, S[:, None])  # (na, 3, n, c)
     if k:
         G[..., n:] += Jps
-    rhs = np.einsum("mij,jmac->miac", hA, G)  # (na, 3, n, c)
+    rhs = np.matmul(hA, G.reshape(na, 3, n * c))  # (na, 3, n c)
     dW = np.linalg.solve(Mat.reshape(na, 3 * n, 3 * n), rhs.reshape(na, 3 * n, c)).reshape(na, 3, n, c)
     return S + dW[:, 2], dW
 
 
-def _sensitivity_error(S, S_new, dW, J0, inv_r, h, n, rtol, atol):
+def _sensitivity_error(S, S_new, dW, J0, inv_r, h, n, rtol, atol, w):
     """Hairer's error estimate applied to the transition matrix ``Phi`` (the first n columns), (na,).
 
     The variational equation ``Phi' = J Phi`` has the slope ``J(y_n) Phi_n`` at the start and
     the stage increments ``dW``; controlling its error keeps the discrete map a faithful flow
     where the state alone would allow long steps (an unstable mode that the state does not
     excite is still resolved in ``Phi``, so growing segments are seen and cut).
+
+    Column ``j`` of ``Phi`` is the response to a perturbation of ``y_j``; its error is measured
+    relative to the size of that response in the state's weighted norm (weights ``1 / w``,
+    ``w = atol + rtol |y|`` (na, n)): entry ``(i, j)`` is scaled by ``atol + rtol w_i
+    max_k |Phi_kj| / w_k``.  A decaying component of the response is followed only until it is
+    negligible beside the rest of its column (a fast mode excited by the unit start ``Phi = I``
+    is not resolved down to ``atol``), a growing one dominates its column and stays resolved.
     """
     Phi, dP = S[:, :, :n], dW[..., :n]
     ZE = np.einsum("i,minc->mnc", E, dP) / h[:, None, None]
     err = inv_r @ (J0 @ Phi + ZE)
-    scale = atol + np.maximum(np.abs(Phi), np.abs(S_new[:, :, :n])) * rtol
+    size = np.maximum(np.abs(Phi), np.abs(S_new[:, :, :n]))
+    if PHI_SCALE == "elementwise":
+        scale = atol + size * rtol
+    else:
+        column = np.max(size / w[:, :, None], axis=1)  # (na, n): each response in the weighted norm
+        scale = atol + max(rtol, PHI_RTOL) * w[:, :, None] * column[:, None, :]
     norm = np.sqrt(np.mean((err / scale).reshape(S.shape[0], -1) ** 2, axis=1))
     return np.where(np.isfinite(norm), norm, np.inf)
 
@@ -366,49 +469,53 @@ def integrate_radau(fun, fun_jac, z0, n, *, rtol, atol, sens=False, first_step=N
     else:
         dtau = np.minimum(np.asarray(first_step, float).copy(), 1.0)
     tol = _newton_tol(rtol)
+    extrapolate = NEWTON_START == "extrapolated"
     tau = np.zeros(M)
     done = np.zeros(M, bool)
     rejected = np.zeros(M, bool)
     first = np.full(M, np.nan)
     n_acc = np.zeros(M, int)
+    P = np.full((M, 3, n), np.nan)  # the last accepted step's collocation polynomial (Newton start)
+    hp = np.ones(M)
     kept = []
+    act = every
     for _ in range(max_steps):
-        act = np.flatnonzero(~done)
         ta, ya, da = tau[act], y[act], dtau[act]
         last = da >= 1.0 - ta
         h = np.where(last, 1.0 - ta, da)
-        inv_r, inv_c = _inverses(J[act], h)
+        inv_r, L = _inverses(J[act], h)
         scale = atol + np.abs(ya) * rtol
-        Z0 = np.zeros((3, act.size, n))
-        conv, Z, n_iter, nc = _collocation(fun, ta, h, ya, Z0, scale, inv_r, inv_c, act, tol)
+        Z0 = _extrapolated(P[act], hp[act], h) if extrapolate else np.zeros((act.size, 3, n))
+        conv, Z, n_iter, nc = _collocation(fun, ta, h, ya, Z0, scale, L, act, tol)
         calls += nc
-        y_new = ya + Z[2]
+        y_new = ya + Z[:, 2]
         err, nc = _error(fun, ta, ya, y_new, f0[act], Z, h, inv_r, act, rtol, atol, rejected[act])
         calls += nc
-        err = np.where(conv, err, np.inf)
+        err[~conv] = np.inf
         sel = np.flatnonzero(err <= 1.0)  # candidates: the state's error is within tolerance
         if sel.size:
             idx = act[sel]
+            ns = sel.size
             if sens:
-                tq = np.concatenate([ta[sel] + cc * h[sel] for cc in C])
-                Yq = (ya[sel][None] + Z[:, sel]).reshape(3 * sel.size, n)
-                fq, Jq, Jpq = fun_jac(tq, Yq, np.tile(idx, 3))
-                fq, Jq = fq.reshape(3, sel.size, n), Jq.reshape(3, sel.size, n, n)
-                Jpq = Jpq.reshape(3, sel.size, n, c - n)
-                S = z[idx, n:].reshape(sel.size, n, c)
-                S_new, dW = _sensitivity_step(S, Jq, Jpq, h[sel])
+                tq = (ta[sel, None] + h[sel, None] * C[None]).reshape(-1)
+                fq, Jq, Jpq = fun_jac(tq, (ya[sel, None] + Z[sel]).reshape(3 * ns, n), np.repeat(idx, 3))
+                Jq = Jq.reshape(ns, 3, n, n)
+                S = z[idx, n:].reshape(ns, n, c)
+                S_new, dW = _sensitivity_step(S, Jq, Jpq.reshape(ns, 3, n, c - n), h[sel])
                 with np.errstate(all="ignore"):
-                    err_s = _sensitivity_error(S, S_new, dW, J[idx], inv_r[sel], h[sel], n, rtol, atol)
+                    err_s = _sensitivity_error(S, S_new, dW, J[idx], inv_r[sel], h[sel], n, rtol, atol,
+                                               scale[sel])
                 err[sel] = np.maximum(err[sel], err_s)
-                S_new = S_new.reshape(sel.size, n * c)
-                f_new, J_new = fq[2], Jq[2]
+                S_new = S_new.reshape(ns, n * c)
+                f_new, J_new = fq.reshape(ns, 3, n)[:, 2], Jq[:, 2]
+                ok = (np.isfinite(f_new).all(axis=1) & np.isfinite(J_new).all(axis=(1, 2)) &
+                      np.isfinite(S_new).all(axis=1))
             else:
                 f_new, J_new, _ = fun_jac(ta[sel] + h[sel], y_new[sel], idx)
+                ok = np.isfinite(f_new).all(axis=1) & np.isfinite(J_new).all(axis=(1, 2))
             calls += 1
-            ok = np.all(np.isfinite(f_new), axis=1) & np.all(np.isfinite(J_new), axis=(1, 2))
-            if sens:
-                ok &= np.all(np.isfinite(S_new), axis=1)
-            err[sel[~ok]] = np.inf
+            if not ok.all():
+                err[sel[~ok]] = np.inf
         accept = err <= 1.0
         safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
         with np.errstate(divide="ignore"):
@@ -417,13 +524,20 @@ def integrate_radau(fun, fun_jac, z0, n, *, rtol, atol, sens=False, first_step=N
         factor = np.where(conv, np.where(accept, factor, np.minimum(factor, 1.0)), 0.5)
         if sel.size:
             good = accept[sel]
-            factor[sel[~ok]] = 0.25
-            sel, f_new, J_new = sel[good], f_new[good], J_new[good]
+            if not ok.all():
+                factor[sel[~ok]] = 0.25
+            if not good.all():
+                sel, f_new, J_new = sel[good], f_new[good], J_new[good]
+                if sens:
+                    S_new = S_new[good]
             idx = act[sel]
             if sens:
-                z[idx, n:] = S_new[good]
+                z[idx, n:] = S_new
+            Zs = Z[sel]
+            P[idx] = np.matmul(P_INV, Zs)
+            hp[idx] = h[sel]
             if keep and sel.size:
-                Q = _dense_coefficients(Z[:, sel], h[sel, None] * f0[idx])
+                Q = _dense_coefficients(Zs, h[sel, None] * f0[idx])
                 kept.append((idx, ta[sel], h[sel], ya[sel], y_new[sel], Q, factor[sel]))
             y[idx] = y_new[sel]
             f0[idx], J[idx] = f_new, J_new
@@ -434,15 +548,17 @@ def integrate_radau(fun, fun_jac, z0, n, *, rtol, atol, sens=False, first_step=N
         rejected[act] = ~accept
         fin = accept & last
         done[act] = fin
-        if np.all(done):
+        if fin.all():
             break
         dtau[act] = np.where(fin, da, h * factor)
         small = ~fin & (h * factor < 1e-13)
-        if np.any(small):
+        if small.any():
             i = int(np.flatnonzero(small)[0])
             finite = np.all(np.isfinite(y_new[i])) and conv[i]
             res.failure, res.failed_segment = (UNDERFLOW if finite else NONFINITE), int(act[i])
             break
+        if fin.any():
+            act = act[~fin]
     else:
         res.failure, res.failed_segment = MAX_STEPS, int(np.flatnonzero(~done)[0])
     z[:, :n] = y

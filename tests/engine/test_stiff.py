@@ -128,10 +128,14 @@ def test_auto_leaves_a_non_stiff_problem_on_dop853_bit_for_bit():
 
     def bc(ya, yb, p):
         return np.array([ya[0], yb[0], ya[1] - p[0]])
+    def fun_jac(x, y, p):  # analytic: without it "auto" differences the flow instead (FlowDifferences)
+        J = np.zeros((2, 2, x.size))
+        J[0, 1], J[1, 0] = 1.0, -p[0] ** 2
+        return J, np.vstack([np.zeros_like(x), -2.0 * p[0] * y[0]])[:, None, :]
     x = np.linspace(0, 1, 5)
     y = np.vstack([np.sin(3 * x), 3 * np.cos(3 * x)])
-    ra = solve_bvp(fun, bc, x, y, p=[3.0], integrator="auto")
-    rd = solve_bvp(fun, bc, x, y, p=[3.0], integrator="dop853")
+    ra = solve_bvp(fun, bc, x, y, p=[3.0], fun_jac=fun_jac, integrator="auto")
+    rd = solve_bvp(fun, bc, x, y, p=[3.0], fun_jac=fun_jac, integrator="dop853")
     assert ra.implicit_segments == 0
     assert np.array_equal(ra.p, rd.p) and np.array_equal(ra.y, rd.y) and ra.nfun == rd.nfun
 
@@ -142,3 +146,61 @@ def test_unknown_integrator_is_an_input_error():
         solve_bvp(fun, layer_bc, np.linspace(0, 1, 3), np.zeros((2, 3)), integrator="bogus")
     text = str(info.value)
     assert "integrator" in text and "bogus" in text and "dop853" in text and "radau" in text
+
+
+def test_radau_result_equals_the_dop853_one_on_a_mildly_stiff_problem():
+    fun, jac, exact = layer(1e-2)
+    x = np.linspace(0, 1, 5)
+    rr = solve_bvp(fun, layer_bc, x, np.zeros((2, 5)), fun_jac=jac, integrator="radau")
+    rd = solve_bvp(fun, layer_bc, x, np.zeros((2, 5)), fun_jac=jac, integrator="dop853")
+    assert rr.success and rd.success and rr.implicit_segments == rr.x.size - 1
+    assert rr.x.size == rd.x.size
+    np.testing.assert_allclose(rr.y, rd.y, rtol=0, atol=1e-6)
+    xt = np.linspace(0, 1, 401)
+    assert np.abs(rr.sol(xt)[0] - rd.sol(xt)[0]).max() < 2e-6
+    assert np.abs(rr.sol(xt)[0] - exact(xt)).max() < 1e-6
+
+
+def _shock_segments(sens, a=(0.0, 0.5), h=(0.5, 0.5)):
+    """The stiff half of the shock layer (eps 1e-3) as two segments from the exact states."""
+    a, h = np.asarray(a), np.asarray(h)
+    f, fj = _normalized(1e-3, a, h)
+    _, _, exact = shock(1e-3)
+    d = 1e-6
+    y0 = np.stack([exact(a), (exact(a + d) - exact(a - d)) / (2 * d)], axis=1)
+    z0 = np.hstack([y0, np.tile(np.eye(2).ravel(), (a.size, 1))]) if sens else y0
+    calls = [0]
+
+    def counted(*args):
+        calls[0] += 1
+        return f(*args)
+    res = _implicit.integrate_radau(counted, fj, z0, 2, rtol=1e-6, atol=1e-8, sens=sens)
+    assert res.failure == 0
+    xe = a + h
+    err = np.abs(res.z[:, 0] - exact(xe)).max()
+    return res, calls[0], err
+
+
+@pytest.mark.parametrize("sens", [False, True])
+def test_radau_newton_starts_from_the_last_polynomial(sens):
+    # scipy's Radau needs ~2 Newton iterations per step with its extrapolated start; a zero start
+    # takes 3-4 (4.2-4.8 calls of fun and 5.3-5.8 vectorized calls per step before).  Per
+    # accepted lockstep step: the Newton iterations, rejected steps, one fun_jac call
+    res, calls, err = _shock_segments(sens)
+    rounds = res.n_steps.max()
+    assert calls <= 3.0 * rounds  # calls of fun (Newton iterations, error estimates)
+    assert res.n_stages <= 4.0 * rounds  # and of fun_jac
+    assert err < 1e-6
+
+
+def test_radau_sensitivity_error_does_not_resolve_a_decaying_transient_to_atol():
+    # [0.5, 1] decays at rate x / eps: Phi starts at I and its fast column decays through 30
+    # orders of magnitude; only its size relative to the column matters (the steps stay close
+    # to those of the state alone), while a growing mode stays resolved (test above: exp(5))
+    plain, _, err = _shock_segments(False, a=(0.5,), h=(0.5,))
+    with_phi, _, err_phi = _shock_segments(True, a=(0.5,), h=(0.5,))
+    assert with_phi.n_steps[0] <= 2 * plain.n_steps[0]
+    assert err < 1e-6 and err_phi < 1e-6
+    Phi = with_phi.z[0, 2:].reshape(2, 2)
+    np.testing.assert_allclose(Phi[0], [1.0, 1e-3 / 0.5 * (1 - 1e-3 / 0.25)], rtol=1e-3)  # y(1) wrt y(.5), y'(.5)
+    assert abs(Phi[1, 1]) < 1e-20 and Phi[1, 0] == 0.0
