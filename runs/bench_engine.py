@@ -81,14 +81,14 @@ def _scipy(pr, tol, jac=True):
     return res, fun.n
 
 
-def _best_time(calls, repeat):
-    """Best wall time of each call, interleaved over ``repeat`` rounds."""
+def _best_time(calls, repeat, clock=time.perf_counter):
+    """Best time of each call on ``clock`` (wall time by default), interleaved over ``repeat`` rounds."""
     best = [float("inf")] * len(calls)
     for _ in range(repeat):
         for i, c in enumerate(calls):
-            t = time.perf_counter()
+            t = clock()
             c()
-            best[i] = min(best[i], time.perf_counter() - t)
+            best[i] = min(best[i], clock() - t)
     return best
 
 

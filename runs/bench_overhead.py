@@ -5,8 +5,11 @@ the problem says so): scipy's test problems of ``scipy/integrate/tests/test_bvp.
 (exp, Sturm-Liouville, nonlinear BC, Emden with its singular term, the big
 problems with 60 states), and the poor guesses of the engine's test problems
 (Van der Pol mu = 5 from the mu = 1 cycle, Kepler e = 0.5 from a circle).
-Per problem: the wall time of ours and of scipy's (best of ``--repeat``,
-interleaved, in this one process), ``niter``, ``nfev``, the calls of ``fun``,
+Per problem: the time of ours and of scipy's (best of ``--repeat``, interleaved,
+in this one process; ``--clock cpu``, the default, is the process CPU time, which
+other jobs on a shared machine disturb far less than the wall time), ``niter``,
+``nfev``, the calls of ``fun``, the error against the exact solution (scipy's test
+problems: the max-norm over 201 points of the components with an exact solution),
 and a cProfile of ours with the internal time grouped by engine module
 (numpy/scipy time is charged to the engine function that called it, the
 user's ``fun``/``bc`` to ``user``) and the top functions by that time.
@@ -15,7 +18,7 @@ user's ``fun``/``bc`` to ``user``) and the top functions by that time.
 e.g. from ``git archive HEAD``) side by side, loaded under another name.
 Writes ``runs/out/bench_overhead.json``.
 
-Usage: ``python runs/bench_overhead.py [--repeat 7] [--base /tmp/base] [--only exp,vdp5]``
+Usage: ``python runs/bench_overhead.py [--repeat 7] [--base /tmp/base] [--only exp,vdp5] [--clock wall]``
 """
 from __future__ import annotations
 
@@ -77,6 +80,24 @@ def _poor_guess_problems():
     }
 
 
+def _exact_errors():
+    """name -> ``error(result)``: max-norm error against the exact solution of scipy's problems."""
+    t = sp_tests
+
+    def err(a, b, exact, rows):
+        xx = np.linspace(a, b, 201)
+        return lambda res: float(np.abs(np.real(res.sol(xx))[rows] - exact(xx)).max())
+    return {
+        "exp (no params)": err(0, 1, t.exp_sol, 0),
+        "sturm_liouville": err(0, np.pi, lambda x: t.sl_sol(x, [1.0]), 0),
+        "nonlinear_bc": err(0, 0.1, t.nonlin_bc_sol, 0),
+        "emden (singular term)": err(0, 1, t.emden_sol, 0),
+        "big n=60": err(0, 1, lambda x: np.tile(t.big_sol(x, 30), (30, 1)), slice(None, None, 2)),
+        "big n=60 with parameters": err(0, np.pi, lambda x: t.big_sol_with_parameters(x, [1.0, 1.0]),
+                                        slice(0, 4, 2)),
+    }
+
+
 def problems():
     """name -> (solve_bvp keyword arguments, reference p[0] or None)."""
     out = {name: (kw, None) for name, kw in _scipy_problems().items()}
@@ -104,13 +125,16 @@ def run(solver, kw):
     return res, fun.n
 
 
-def best_times(calls, repeat):
-    """Best wall time of each call, interleaved over ``repeat`` rounds (one process):
-    :func:`bench_engine._best_time`, the one timing rule of the engine benchmarks."""
+def best_times(calls, repeat, clock="cpu"):
+    """Best time of each call, interleaved over ``repeat`` rounds (one process).
+
+    ``clock="wall"``: :func:`bench_engine._best_time`, the timing rule of the engine
+    benchmarks; ``"cpu"``: the same rule on the process CPU time (``time.process_time``).
+    """
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_engine import _best_time
 
-    return _best_time(calls, repeat)
+    return _best_time(calls, repeat, time.process_time if clock == "cpu" else time.perf_counter)
 
 
 # -- profile grouping ----------------------------------------------------------------------
@@ -188,7 +212,7 @@ def _p_error(res, p_ref):
     return float(abs(np.real(res.p[0]) - p_ref))
 
 
-def bench(name, kw, p_ref, repeat, rounds, base_solver, user_files):
+def bench(name, kw, p_ref, repeat, rounds, base_solver, user_files, clock="cpu"):
     res, nfun = run(solve_bvp, kw)
     sres, snfun = run(scipy_solve_bvp, {k: v for k, v in kw.items() if k in _SCIPY_KEYS})
     calls = [lambda: run(solve_bvp, kw), lambda: run(scipy_solve_bvp, {k: v for k, v in kw.items()
@@ -196,26 +220,32 @@ def bench(name, kw, p_ref, repeat, rounds, base_solver, user_files):
     if base_solver is not None:
         bres, bnfun = run(base_solver, kw)
         calls.append(lambda: run(base_solver, kw))
-    times = best_times(calls, repeat)
+    times = best_times(calls, repeat, clock)
+    error = _exact_errors().get(name)
     groups, top, prof_total = profile_ours(solve_bvp, kw, rounds, user_files)
     row = {
         "problem": name,
         "ours": {"time_s": times[0], "status": int(res.status), "niter": int(res.niter), "nfev": int(res.nfev),
                  "njev": int(res.njev), "fun_calls": nfun, "nodes": int(res.x.size),
-                 "p_error": _p_error(res, p_ref), "fallback": bool(res.fallback)},
+                 "p_error": _p_error(res, p_ref), "fallback": bool(res.fallback),
+                 "error": error(res) if error else None},
         "scipy": {"time_s": times[1], "status": int(sres.status), "niter": int(sres.niter), "fun_calls": snfun,
-                  "nodes": int(sres.x.size), "p_error": _p_error(sres, p_ref)},
+                  "nodes": int(sres.x.size), "p_error": _p_error(sres, p_ref),
+                  "error": error(sres) if error else None},
         "ratio_scipy_over_ours": times[1] / times[0],
         "profile": {"per_solve_s": prof_total, "groups_s": groups, "top": top},
     }
     line = (f"{name:46s} ours {times[0] * 1e3:8.2f} ms it {res.niter:3d} nfev {res.nfev:4d} fun {nfun:5d} "
             f"st {res.status} | scipy {times[1] * 1e3:8.2f} ms it {sres.niter:2d} fun {snfun:4d} st {sres.status}"
             f" | scipy/ours {times[1] / times[0]:5.2f}")
+    if error:
+        line += f" | err ours {row['ours']['error']:.1e} scipy {row['scipy']['error']:.1e}"
     if base_solver is not None:
         row["base"] = {"time_s": times[2], "status": int(bres.status), "niter": int(bres.niter),
-                       "nfev": int(bres.nfev), "fun_calls": bnfun, "p_error": _p_error(bres, p_ref)}
+                       "nfev": int(bres.nfev), "fun_calls": bnfun, "p_error": _p_error(bres, p_ref),
+                       "error": error(bres) if error else None}
         row["ratio_base_over_ours"] = times[2] / times[0]
-        line += f" | base {times[2] * 1e3:8.2f} ms, base/ours {times[2] / times[0]:5.2f}"
+        line += f" | base {times[2] * 1e3:8.2f} ms fun {bnfun:5d}, base/ours {times[2] / times[0]:5.2f}"
     print(line)
     print("    " + ", ".join(f"{g} {t * 1e3:.2f}" for g, t in list(groups.items())[:8]) + " (ms, profiled)")
     return row
@@ -231,6 +261,8 @@ def main(argv=None):
     ap.add_argument("--base", default=None, help="directory holding an unchanged snapshot of shooting/")
     ap.add_argument("--only", default=None, help="comma-separated substrings of problem names")
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
+                    help="process CPU time (default: robust on a shared machine) or wall time")
     args = ap.parse_args(argv)
     base_solver = load_snapshot(args.base) if args.base else None
     user_files = {str(Path(sp_tests.__file__).resolve()), str(Path(ex.__file__).resolve()),
@@ -241,7 +273,7 @@ def main(argv=None):
             continue
         slow = "mu=5" in name
         rows.append(bench(name, kw, p_ref, max(2, args.repeat // 3) if slow else args.repeat,
-                          1 if slow else args.rounds, base_solver, user_files))
+                          1 if slow else args.rounds, base_solver, user_files, args.clock))
     small = [r["ratio_scipy_over_ours"] for r in rows if r["problem"] in _scipy_problems()]
     summary = {"geomean_ratio_scipy_over_ours_scipy_problems":
                float(np.exp(np.mean(np.log(small)))) if small else None}
@@ -255,7 +287,7 @@ def main(argv=None):
                         "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
                         "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS"),
                         "package": str(Path(sys.modules["shooting"].__file__).parent), "base": args.base},
-        "repeat": args.repeat, "rows": rows, "summary": summary,
+        "repeat": args.repeat, "clock": args.clock, "rows": rows, "summary": summary,
     }
     path = Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)

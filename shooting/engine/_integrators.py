@@ -74,7 +74,6 @@ def _merged(M, n_cols, parts):
 def auto_flow(self, Z0, x0, x1, h, p, arc, sens, warm, max_steps):
     """``integrator="auto"`` for :meth:`Shooting.flow <._shooting.Shooting.flow>` of ``self``:
     DOP853 where it is not stiff, Radau IIA elsewhere (:class:`IntegratorChoice`)."""
-    n = self.n
     M = Z0.shape[0]
     implicit = self.choice.known_stiff(x0, x1)
     ex = np.flatnonzero(~implicit)
@@ -82,10 +81,8 @@ def auto_flow(self, Z0, x0, x1, h, p, arc, sens, warm, max_steps):
     if ex.size:
         whole = ex.size == M
         sub = slice(None) if whole else ex
-        res = _rk.integrate_lockstep(
-            self._rhs(x0[sub], h[sub], p, arc[sub], sens), Z0[sub], n, rtol=self.rtol, atol=self.atol,
-            first_step=None if warm is None else warm[sub], max_steps=max_steps, stiffness=True,
-            stiff_abort=True)
+        res = self._explicit(Z0[sub], x0[sub], h[sub], p, arc[sub], sens, None if warm is None else warm[sub],
+                             max_steps, stiffness=True, stiff_abort=True)
         if whole and not np.any(res.stiff):
             return res  # the DOP853 result itself
         if np.any(res.stiff):

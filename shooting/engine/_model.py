@@ -11,6 +11,8 @@ Without a user ``fun_jac`` the Jacobian is a central difference, vectorized
 over the columns: one call of ``fun`` on ``(1 + 2 n) M`` columns gives ``f``
 and ``df_dy`` (step ``eps**(1/3) max(1, |y|)``, error O(1e-10) relative); each
 unknown parameter that ``fun`` depends on costs two further calls.
+:class:`FlowDifferences` differences the segment flows instead (``integrator="auto"``
+without ``fun_jac``: no ``df_dy`` at the stages, no variational equations).
 """
 from __future__ import annotations
 
@@ -18,9 +20,13 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["UserModel", "BoundaryConditions", "FD_STEP", "UserFunctionError", "fd_jacobian"]
+__all__ = ["UserModel", "BoundaryConditions", "FD_STEP", "FlowDifferences", "UserFunctionError", "fd_jacobian",
+           "speculation_pays"]
 
 FD_STEP = np.finfo(float).eps ** (1.0 / 3.0)
+#: speculative sensitivities (``Shooting.speculative``) for at most this many states and no
+#: free parameter (a state-only stage then stays one call of ``fun``, on ``1 + 2 n`` columns)
+SPECULATIVE_MAX_N = 8
 
 
 class UserFunctionError(Exception):
@@ -77,7 +83,18 @@ class UserModel:
     def _call(self, x, y, p, arc):
         self.ncalls += 1
         self.ncols += x.shape[0]
-        return np.asarray(_user_call("fun", self.fun, *_args(self.multiarc, self.k, x, y, p, arc)), dtype=float)
+        try:  # _user_call and _args inlined: this is the innermost call of every stage
+            if self.multiarc:
+                out = self.fun(x, y, p, arc)
+            elif self.k:
+                out = self.fun(x, y, p)
+            else:
+                out = self.fun(x, y)
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as exc:  # noqa: BLE001 - reported as a solver outcome
+            raise UserFunctionError("fun", exc) from exc
+        return np.asarray(out, dtype=float)
 
     def f(self, x, y, p, arc):
         """Right-hand side, (n, M)."""
@@ -156,6 +173,126 @@ def fd_jacobian(call, x, y, p, arc, p_free):
     return f, dfdy, dfdp
 
 
+class FlowDifferences:
+    """The sensitivities of the segment flows by central differences of the flow itself.
+
+    In place of the variational equations (``Phi' = f_y Phi`` with a finite-difference
+    ``f_y`` at every stage and the product ``f_y Phi``), each segment integrates, besides
+    its state, perturbed copies of it: started from ``y_0 +- d_j s_j`` (``s_j`` the
+    ``j``-th column of the initial sensitivities, ``e_j``, or ``B e_j`` under a singular
+    term) and, for each parameter ``fun`` depends on, integrated with ``p +- d_q e_q``
+    (``d = FD_STEP max(1, |.|)``).  Every copy takes the steps of the state (whose error
+    alone is controlled), so the differences are those of the discrete flow map (internal
+    numerical differentiation): ``Phi s_j = (phi(y_0 + d_j s_j) - phi(y_0 - d_j s_j)) /
+    (2 d_j)``, error ``O(d^2)`` ~ 1e-11 relative, as the central ``f_y`` of the variational
+    equations (forward differences, ~1e-8, would hide a singular shooting matrix:
+    ``_linear.singular_below`` is 1e-9).  One call of ``fun`` per stage evaluates the state
+    and its ``2 n`` state copies together (``(1 + 2 n) M`` columns), two more per free
+    parameter (``M`` columns each).
+
+    Parameters
+    ----------
+    model : UserModel
+    p : (k,) ndarray
+        The parameters of the integration.
+    p_free : sequence of int
+        The parameters ``fun`` depends on (the others get zero sensitivities).
+
+    Attributes
+    ----------
+    g : int
+        Copies per segment, the state first: ``1 + 2 (n + len(p_free))``.
+    """
+
+    def __init__(self, model, p, p_free):
+        self.model, self.n, self.k = model, model.n, model.k
+        self.p = np.asarray(p, float)
+        self.p_free = list(p_free)
+        self.ny = 1 + 2 * self.n  # the copies evaluated by the first call of a stage
+        self.g = self.ny + 2 * len(self.p_free)
+        self.dp = np.array([FD_STEP * max(1.0, abs(self.p[q])) for q in self.p_free])
+        self.pp = []  # the parameters of the parameter copies, in layout order (+, - per parameter)
+        for j, q in enumerate(self.p_free):
+            for sign in (1.0, -1.0):
+                shifted = self.p.copy()
+                shifted[q] += sign * self.dp[j]
+                self.pp.append(shifted)
+        self.dy = None
+
+    def start(self, Z0):
+        """The copies' initial states from the standard layout: (M, n + n (n + k)) -> (M, g n).
+
+        ``Z0``: the state, then the initial sensitivities ``S0`` (n, n + k) row-major (the
+        layout :meth:`sensitivities` returns).  Layout of a segment's copies: the state, the
+        ``n`` copies ``+ d_j s_j``, the ``n`` copies ``- d_j s_j``, then ``+``, ``-`` per parameter.
+        """
+        n, k = self.n, self.k
+        M = Z0.shape[0]
+        y0 = Z0[:, :n]
+        S0 = Z0[:, n:].reshape(M, n, n + k)
+        self.dy = FD_STEP * np.maximum(1.0, np.abs(y0))  # (M, n): one step per state entry
+        out = np.empty((M, self.g, n))
+        out[:, 0] = y0
+        shift = self.dy[:, :, None] * S0[:, :, :n].transpose(0, 2, 1)  # (M, j, n): d_j s_j
+        out[:, 1:n + 1] = y0[:, None, :] + shift
+        out[:, n + 1:2 * n + 1] = y0[:, None, :] - shift
+        for j, q in enumerate(self.p_free):
+            out[:, self.ny + 2 * j] = y0 + self.dp[j] * S0[:, :, n + q]
+            out[:, self.ny + 2 * j + 1] = y0 - self.dp[j] * S0[:, :, n + q]
+        return out.reshape(M, self.g * n)
+
+    def sensitivities(self, z):
+        """The standard layout of the integrated copies ``z`` (M, g n): the state, then
+        ``[Phi | G]`` (n, n + k) row-major, ``S[:, a, j] = d y_a / d z_j``; (M, n + n (n + k))."""
+        n, k = self.n, self.k
+        M = z.shape[0]
+        zr = z.reshape(M, self.g, n)
+        out = np.zeros((M, n + n * (n + k)))
+        out[:, :n] = zr[:, 0]
+        S = out[:, n:].reshape(M, n, n + k)
+        S[:, :, :n] = ((zr[:, 1:n + 1] - zr[:, n + 1:2 * n + 1]) / (2.0 * self.dy[:, :, None])).transpose(0, 2, 1)
+        for j, q in enumerate(self.p_free):
+            c = self.ny + 2 * j
+            S[:, :, n + q] = (zr[:, c] - zr[:, c + 1]) / (2.0 * self.dp[j])
+        return out
+
+    def rhs(self, a, h, arc):
+        """``rhs(tau, Z, idx)`` of :func:`~._rk.integrate_lockstep` for all copies, in normalized time.
+
+        ``a``, ``h``, ``arc`` (M,): start, length and arc of every segment.
+        """
+        n, g, ny, model, p, pp = self.n, self.g, self.ny, self.model, self.p, self.pp
+        M = a.size
+        full = (arc, h[:, None], np.repeat(arc, ny), np.repeat(h, ny)[:, None])
+
+        def rhs(tau, Z, idx):
+            if idx.size == M:
+                ai, hi, (arci, hc, arcr, hr) = a, h, full
+            else:
+                ai, hi, arci = a[idx], h[idx], arc[idx]
+                hc, arcr, hr = hi[:, None], np.repeat(arci, ny), np.repeat(hi, ny)[:, None]
+            Mi = idx.size
+            x = ai + tau * hi
+            Zr = Z.reshape(Mi, g, n)
+            f = model.f(np.repeat(x, ny), Zr[:, :ny].reshape(Mi * ny, n).T, p, arcr)  # (n, Mi ny)
+            fy = np.multiply(f.T, hr, order="C")  # (Mi ny, n), in normalized time
+            if not pp:
+                return fy.reshape(Mi, g * n)
+            out = np.empty((Mi, g, n))
+            out[:, :ny] = fy.reshape(Mi, ny, n)
+            for c, pc in enumerate(pp, start=ny):
+                np.multiply(model.f(x, Zr[:, c].T, pc, arci).T, hc, out=out[:, c])
+            return out.reshape(Mi, g * n)
+        return rhs
+
+
+def speculation_pays(n, k_free):
+    """Whether state-only evaluations should integrate :class:`FlowDifferences` copies too:
+    at most ``SPECULATIVE_MAX_N`` states and no free parameter (each would add two calls of
+    ``fun`` per stage)."""
+    return n <= SPECULATIVE_MAX_N and k_free == 0
+
+
 class BoundaryConditions:
     """Adapter for ``bc`` / ``bc_jac``.
 
@@ -176,7 +313,17 @@ class BoundaryConditions:
 
     def __call__(self, ya, yb, p, ys):
         self.ncalls += 1
-        out = _user_call("bc", self.bc, *_args(self.multiarc, self.k, ya, yb, p, ys))
+        try:  # _user_call and _args inlined: 2 (2 n + k) calls per finite-difference Jacobian
+            if self.multiarc:
+                out = self.bc(ya, yb, p, ys)
+            elif self.k:
+                out = self.bc(ya, yb, p)
+            else:
+                out = self.bc(ya, yb)
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as exc:  # noqa: BLE001 - reported as a solver outcome
+            raise UserFunctionError("bc", exc) from exc
         return np.asarray(out, dtype=float).reshape(-1)
 
     def jac(self, ya, yb, p, ys, r0=None):

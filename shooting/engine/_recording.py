@@ -14,10 +14,10 @@ import numpy as np
 
 from ..errors import InputError
 from ._result import STATUS_NAMES, Status
-from .sinks import Telemetry
+from .sinks import NullSink, Telemetry
 
 __all__ = ["Recorder", "resolve_telemetry", "start_info", "final_record", "abort_record", "dense_samples",
-           "SOLVER_NAME"]
+           "SOLVER_NAME", "listens"]
 
 SOLVER_NAME = "shooting.solve_bvp"
 
@@ -41,6 +41,12 @@ def resolve_telemetry(telemetry, sinks, legacy):
         raise InputError("telemetry", f"got {type(telemetry).__name__}", "shooting.engine.Telemetry or None")
     given = {LEGACY_KEYWORDS[kw]: v for kw, v in legacy.items() if not _is_default(v, _LEGACY_DEFAULTS[kw])}
     return replace(telemetry.with_sinks(sinks), **given)
+
+
+def listens(sink):
+    """Whether ``sink`` does anything with its events (a bare :class:`~.sinks.NullSink` does not:
+    its payloads, copies of the nodes and a dense trajectory, are not built)."""
+    return type(sink) is not NullSink
 
 
 def _is_default(v, default):
@@ -93,13 +99,18 @@ class Recorder:
         if self.last_z is not None and self.last_z.shape == z.shape:
             step = float(np.linalg.norm(z - self.last_z))
         self.last_z = z
-        rec = self.iterate_record(sh, z, ev, jac, step)
-        self.sink.iterate(rec)
-        nc, nb = rec["residual_norms"]["continuity"], rec["residual_norms"]["boundary"]
+        if listens(self.sink):
+            rec = self.iterate_record(sh, z, ev, jac, step)
+            self.sink.iterate(rec)
+            nc, nb = rec["residual_norms"]["continuity"], rec["residual_norms"]["boundary"]
+            nr, wall = rec["residual_norm"], rec["wall_time_s"]
+        else:  # only the history
+            nc, nb, nr = residual_norms(ev)
+            wall = time.perf_counter() - self.t0
         self.history.append({
-            "iteration": self.count, "residual_norm": rec["residual_norm"], "continuity": nc, "boundary": nb,
+            "iteration": self.count, "residual_norm": nr, "continuity": nc, "boundary": nb,
             "step_norm": step, "jacobian": bool(jac), "n_nodes": int(sh.m), "failure": ev.failure or "",
-            "wall_time_s": rec["wall_time_s"],
+            "wall_time_s": wall,
         })
         if self.verbose >= 2:
             if self.count == 0:

@@ -54,9 +54,10 @@ def rms_residuals(sol, rhs, x):
         The nodes.
     """
     xq, seg = lobatto_points(x)
-    yq = sol(xq, 0)
+    both = getattr(sol, "value_and_derivative", None)  # one search of the steps for both
+    yq, dyq = both(xq) if both is not None else (sol(xq, 0), None)
     with np.errstate(all="ignore"):
         f = rhs(xq, yq, seg)
-        r = (sol(xq, 1) - f) / (1.0 + np.abs(f))
+        r = ((sol(xq, 1) if dyq is None else dyq) - f) / (1.0 + np.abs(f))
     r2 = np.sum(np.real(r * np.conj(r)), axis=0).reshape(3, -1)
     return np.sqrt(0.5 * (_W_MID * r2[1] + _W_SIDE * (r2[0] + r2[2])))

@@ -176,6 +176,14 @@ class DenseSolution:
     def __call__(self, x, nu=0):
         if nu not in (0, 1):
             raise ValueError(f"nu must be 0 or 1, got {nu!r}")
+        return self._at(x, nu)
+
+    def value_and_derivative(self, x):
+        """``(sol(x), sol(x, 1))`` for ``x`` (q,) from one search of the steps, (n, q) each."""
+        return self._at(x, 2)
+
+    def _at(self, x, nu):
+        """``nu`` = 0 the state, 1 its derivative, 2 both (a tuple)."""
         xq = np.asarray(x, float)
         scalar = xq.ndim == 0
         xs = np.atleast_1d(xq).ravel()
@@ -186,15 +194,21 @@ class DenseSolution:
         h = self.h[seg]
         tau = np.where(h != 0, (xs - self.x[seg]) / np.where(h != 0, h, 1.0), 0.0)
         s = (tau - d.tau0[k]) / d.dtau[k]
-        if nu == 0:
-            y = d.evaluate(k, s).T
+        if nu == 2:
+            both = getattr(d, "value_and_derivative", None)  # DOP853's; Radau's: two passes
+            y, dy = both(k, s) if both is not None else (d.evaluate(k, s), d.derivative(k, s))
+            out = [y.T, (dy / (d.dtau[k] * h)[:, None]).T]
+        elif nu == 0:
+            out = [d.evaluate(k, s).T]
         else:
-            y = (d.derivative(k, s) / (d.dtau[k] * h)[:, None]).T
+            out = [(d.derivative(k, s) / (d.dtau[k] * h)[:, None]).T]
         if self.end is not None:
             at_end = xs == self.x[-1]
             if np.any(at_end):
-                y[:, at_end] = self.end[nu][:, None]
-        return y[:, 0] if scalar else y
+                for i, v in enumerate(out):
+                    v[:, at_end] = self.end[i if nu == 2 else nu][:, None]
+        out = [v[:, 0] if scalar else v for v in out]
+        return tuple(out) if nu == 2 else out[0]
 
 
 class NodeInterpolant:

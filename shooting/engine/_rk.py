@@ -33,6 +33,8 @@ _E5 = _dop.E5
 _A_EXTRA = _dop.A[_NS + 1:]
 _C_EXTRA = _dop.C[_NS + 1:]
 _D = _dop.D
+_A_ROWS = tuple(np.ascontiguousarray(_A[s, :s]) for s in range(_NS))  # the stage rows, sliced once
+_C_STAGES = _C[1:_NS, None]  # (11, 1): the nodes of stages 1..11
 _ORDER_EXP = -1.0 / 8.0  # the step-size exponent of the 7th-order estimator
 _SAFETY = 0.9
 _MIN_FACTOR = 0.2
@@ -119,11 +121,16 @@ class DenseSegments:
             y *= s if i % 2 == 0 else 1.0 - s
         return y + self.y0[k]
 
-    def derivative(self, k, s):
+    def value_and_derivative(self, k, s):
+        """``(evaluate(k, s), derivative(k, s))`` from one pass (the same recurrence, the same numbers)."""
+        return self.derivative(k, s, with_value=True)
+
+    def derivative(self, k, s, with_value=False):
         """``d y / d s`` at local coordinate ``s`` in ``[0, 1]`` of steps ``k``; returns (len(k), n).
 
         The product rule applied to the nested form of :meth:`evaluate`; divide by
-        the step length (in x) for the derivative in x.
+        the step length (in x) for the derivative in x.  ``with_value``: return
+        ``(y, dy/ds)``, ``y`` the very numbers of :meth:`evaluate` (the same recurrence).
         """
         s = s[:, None]
         y = np.zeros((len(k), self.F.shape[2]))
@@ -136,7 +143,7 @@ class DenseSegments:
             else:
                 dy = dy * (1.0 - s) - y
                 y *= 1.0 - s
-        return dy
+        return (y + self.y0[k], dy) if with_value else dy
 
 
 def _rms(v):
@@ -167,15 +174,19 @@ def initial_steps(rhs, z0, k0, n_err, rtol, atol, exponent=1.0 / 8.0):
     return np.where(at_rest, 1.0, h)
 
 
-def _error_norm(K, dtau, y_old, y_new, n_err, rtol, atol):
-    """DOP853 error estimate per segment (Hairer's 5(3) blend), (M,)."""
+def _error_norm(K, dtau, y_old, y_new, n_err, rtol, atol, Ky=None):
+    """DOP853 error estimate per segment (Hairer's 5(3) blend), (M,).
+
+    ``Ky``: the state parts of ``K`` as one contiguous (13, M n_err) array, if at hand.
+    """
     na = K.shape[1]
-    Ky = K[:, :, :n_err].reshape(K.shape[0], na * n_err)  # one copy of the state parts
+    if Ky is None:
+        Ky = K[:, :, :n_err].reshape(K.shape[0], na * n_err)  # one copy of the state parts
     scale = atol + np.maximum(np.abs(y_old), np.abs(y_new)) * rtol
     e5 = np.dot(_E5, Ky).reshape(na, n_err) / scale  # = tensordot(_E5, K[..., :n_err], 1), bit for bit
     e3 = np.dot(_E3, Ky).reshape(na, n_err) / scale
-    e5n = np.sum(e5 * e5, axis=1)
-    e3n = np.sum(e3 * e3, axis=1)
+    e5n = (e5 * e5).sum(axis=1)  # (the methods: numpy's wrapper functions cost more than the sums)
+    e3n = (e3 * e3).sum(axis=1)
     denom = e5n + 0.01 * e3n
     with np.errstate(invalid="ignore", divide="ignore"):
         err = np.where(denom > 0, dtau * e5n / np.sqrt(n_err * denom), 0.0)
@@ -205,6 +216,9 @@ def dense_from_kept(rhs_at, kept, n_err):
     y1 = np.concatenate([k[4] for k in kept])
     K = np.concatenate([k[5] for k in kept], axis=1)  # (13, S, n)
     S = seg.size
+    lazy = np.isnan(K[_NS, :, 0])  # end stages skipped by ``lazy_fsal`` (accepted steps are finite)
+    if lazy.any():
+        K[_NS, lazy] = rhs_at(seg[lazy], tau[lazy] + h[lazy], y1[lazy])
     Kx = np.empty((_dop.N_STAGES_EXTENDED, S, n_err))
     Kx[: _NS + 1] = K
     K2 = Kx.reshape(Kx.shape[0], S * n_err)
@@ -233,14 +247,14 @@ def _h_lambda(h, K, z_new, z_stage, n_err):
     ``h |f(y_new) - f(y_12)| / |y_new - y_12|`` (state components), both stage points at the
     end of the step: a Rayleigh quotient of the Jacobian along their difference.
     """
-    num = np.sum((K[_NS, :, :n_err] - K[_NS - 1, :, :n_err]) ** 2, axis=1)
-    den = np.sum((z_new[:, :n_err] - z_stage[:, :n_err]) ** 2, axis=1)
+    num = ((K[_NS, :, :n_err] - K[_NS - 1, :, :n_err]) ** 2).sum(axis=1)
+    den = ((z_new[:, :n_err] - z_stage[:, :n_err]) ** 2).sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(den > 0, h * np.sqrt(num / np.where(den > 0, den, 1.0)), 0.0)
 
 
 def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps=10000, keep=True,
-                       stiffness=False, stiff_abort=False):
+                       stiffness=False, stiff_abort=False, lazy_fsal=False):
     """Integrate ``dZ/dtau = rhs(tau, Z, idx)`` from ``tau = 0`` to 1 for all segments together.
 
     Only the segments still running are evaluated: a segment that has reached ``tau = 1``
@@ -272,6 +286,14 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
         With ``stiffness``: a segment that reaches ``STIFF_STEPS`` such steps stops
         (its entry of ``LockstepResult.stiff`` is True, its ``z`` and kept steps are
         meaningless; the caller integrates it with an implicit method); the others go on.
+    lazy_fsal : bool
+        Skip the 13th stage ``f(z_new)`` of a round in which every running segment takes its
+        last step (and, with ``stiffness``, none can reach ``STIFF_STEPS`` by it): the error
+        estimate does not use it (``E3[12] = E5[12] = 0``), only the next step would, and the
+        dense output, which computes it from the kept end state (:func:`dense_from_kept`; the
+        kept stage is NaN until then, the next stage ``k_first`` of the finished segments 0).
+        With one step per segment this is one call of ``rhs`` in 13; the finiteness of ``f``
+        at the end of a segment is then not tested.
 
     Returns
     -------
@@ -282,8 +304,8 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
     every = np.arange(M)
     k_first = rhs(np.zeros(M), z, every)  # FSAL stage of every segment, (M, N)
     n_stages = 1
-    if not np.all(np.isfinite(k_first)):
-        bad = int(np.flatnonzero(~np.all(np.isfinite(k_first), axis=1))[0])
+    if not np.isfinite(k_first).all():
+        bad = int(np.flatnonzero(~np.isfinite(k_first).all(axis=1))[0])
         return LockstepResult(z, NONFINITE, bad, n_stages=n_stages)
     if first_step is None:
         dtau = initial_steps(lambda t, y: rhs(t, y, every), z, k_first, n_err, rtol, atol)
@@ -297,55 +319,81 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
     kept = []
     res = LockstepResult(z)
     stiff = np.zeros(M, int) if stiffness else None
+    need_first = True  # some segment has no accepted step yet (``first`` is NaN there)
     for _ in range(max_steps):
-        act = np.flatnonzero(~done)
+        act = every if not done.any() else np.flatnonzero(~done)
         na = act.size
         ta, za, da = tau[act], z[act], dtau[act]
         remaining = 1.0 - ta
         last = da >= remaining
         h = np.where(last, remaining, da)
         hc = h[:, None]
+        t_stage = _C_STAGES * h  # (11, na): the stage offsets, c_s h
         K = np.empty((_NS + 1, na, N))
         K2 = K.reshape(_NS + 1, na * N)  # flat view: stage combinations are one gemv each
         K[0] = k_first[act]
         for s in range(1, _NS):
-            z_stage = za + np.dot(_A[s, :s], K2[:s]).reshape(na, N) * hc
-            K[s] = rhs(ta + _C[s] * h, z_stage, act)
-        z_new = za + np.dot(_B, K2[:_NS]).reshape(na, N) * hc
-        K[_NS] = rhs(ta + h, z_new, act)
-        n_stages += _NS
-        finite = np.all(np.isfinite(z_new), axis=1) & np.all(np.isfinite(K[_NS]), axis=1)
-        err = _error_norm(K, h, za[:, :n_err], z_new[:, :n_err], n_err, rtol, atol)
+            z_stage = np.dot(_A_ROWS[s], K2[:s]).reshape(na, N)
+            z_stage *= hc
+            z_stage += za
+            K[s] = rhs(ta + t_stage[s - 1], z_stage, act)
+        z_new = np.dot(_B, K2[:_NS]).reshape(na, N)
+        z_new *= hc
+        z_new += za
+        skip_fsal = lazy_fsal and last.all() and not (stiffness and (stiff[act] >= STIFF_STEPS - 1).any())
+        if skip_fsal:
+            K[_NS] = 0.0  # its weight in the error estimate is 0 (a NaN would not vanish from the sum)
+            n_stages += _NS - 1
+            finite = np.isfinite(z_new).all(axis=1)
+        else:
+            K[_NS] = rhs(ta + h, z_new, act)
+            n_stages += _NS
+            finite = np.isfinite(z_new).all(axis=1) & np.isfinite(K[_NS]).all(axis=1)
+        Ks = np.ascontiguousarray(K[:, :, :n_err])  # the state parts (13, na, n_err), copied once
+        err = _error_norm(K, h, za[:, :n_err], z_new[:, :n_err], n_err, rtol, atol,
+                          Ky=Ks.reshape(_NS + 1, na * n_err))
+        if skip_fsal:
+            Ks[_NS] = np.nan  # the kept steps: computed by the dense output (dense_from_kept)
         err = np.where(finite, err, np.inf)
         accept = err <= 1.0
         with np.errstate(divide="ignore"):
-            factor = np.where(err == 0, _MAX_FACTOR,
-                              np.clip(_SAFETY * err ** _ORDER_EXP, _MIN_FACTOR, _MAX_FACTOR))
+            factor = np.where(err == 0, _MAX_FACTOR,  # np.clip, without its wrapper
+                              np.minimum(np.maximum(_SAFETY * err ** _ORDER_EXP, _MIN_FACTOR), _MAX_FACTOR))
         factor = np.where(accept, factor, np.minimum(factor, 1.0))
         factor = np.where(finite, factor, 0.25)
-        if keep and np.any(accept):
+        all_accepted = accept.all()
+        if keep and all_accepted:
+            kept.append((act, ta, h, za[:, :n_err].copy(), z_new[:, :n_err].copy(), Ks, factor))
+        elif keep and accept.any():
             sel = np.flatnonzero(accept)
-            kept.append((act[sel], ta[sel], h[sel], za[sel, :n_err], z_new[sel, :n_err], K[:, sel, :n_err],
-                         factor[sel]))
+            kept.append((act[sel], ta[sel], h[sel], za[sel, :n_err], z_new[sel, :n_err], Ks[:, sel], factor[sel]))
         # warm start: the first accepted step, or larger if the controller proposes so
         # (an accepted step is tried again as is: a lockstep rejection costs a round)
-        fa = first[act]
-        first[act] = np.where(accept & np.isnan(fa), np.maximum(h, np.minimum(h * factor, 1.0)), fa)
+        if need_first:
+            fa = first[act]
+            first[act] = np.where(accept & np.isnan(fa), np.maximum(h, np.minimum(h * factor, 1.0)), fa)
+            need_first = bool(np.isnan(first).any())
         n_acc[act] += accept
-        if stiffness:
+        if stiffness and not skip_fsal:  # (skipped: these last steps cannot make a segment stiff)
             stiff[act] += accept & (_h_lambda(h, K, z_new, z_stage, n_err) > STIFF_H_LAMBDA)
-        tau[act] = np.where(accept, np.where(last, 1.0, ta + h), ta)
-        z[act] = np.where(accept[:, None], z_new, za)
-        k_first[act] = np.where(accept[:, None], K[_NS], K[0])
-        fin = accept & last
+        if all_accepted:
+            tau[act] = np.where(last, 1.0, ta + h)
+            z[act] = z_new
+            k_first[act] = K[_NS]
+            fin = last
+        else:
+            tau[act] = np.where(accept, np.where(last, 1.0, ta + h), ta)
+            z[act] = np.where(accept[:, None], z_new, za)
+            k_first[act] = np.where(accept[:, None], K[_NS], K[0])
+            fin = accept & last
         if stiff_abort:
             fin = fin | (stiff[act] >= STIFF_STEPS)
         done[act] = fin
-        if np.all(done):
+        if done.all():
             break
         dtau[act] = np.where(fin, da, h * factor)
         small = ~fin & (h * factor < 1e-13)
-        if np.any(small):
+        if small.any():
             i = int(np.flatnonzero(small)[0])
             code = NONFINITE if not finite[i] else UNDERFLOW
             res.failure, res.failed_segment = code, int(act[i])

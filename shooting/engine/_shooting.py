@@ -24,14 +24,14 @@ so moving a switching point moves the nodes of both adjacent arcs.  Then
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
 
 from . import _implicit, _linear, _pins, _rk
 from ._integrators import INTEGRATORS, IntegratorChoice, auto_flow
-from ._model import UserFunctionError
+from ._model import FlowDifferences, UserFunctionError
 
 __all__ = ["Geometry", "Shooting", "Evaluation"]
 
@@ -154,6 +154,7 @@ class Evaluation:
     n_explicit_kept: int | None = None  # "mixed": kept[:n_explicit_kept] are DOP853 steps
     dense: object = None  # Shooting.dense_output of this evaluation, once built
     rms: tuple | None = None  # (x, p, rms_residuals) once computed (solver._rms_of)
+    pending: tuple | None = None  # sensitivities integrated without a Jacobian asked for (speculative)
 
     @property
     def ok(self):
@@ -191,6 +192,11 @@ class Shooting:
         self.start_projection = None  # (n, n): a segment starting at x = a starts from B y (singular term)
         self.pin_boundary = False  # satisfy one-variable boundary conditions exactly (see pinned)
         self.pins = None  # (rows, columns, coefficients) of those conditions, from the last Jacobian
+        # integrator="auto" without fun_jac: the explicit sensitivities by differences of the flow
+        # (FlowDifferences) instead of the variational equations
+        self.flow_differences = False
+        self.speculative = False  # state-only evaluations integrate the sensitivities too (see evaluate)
+        self._spec = None  # (z, Evaluation) of the last such evaluation
 
     # -- layout -------------------------------------------------------------
     @property
@@ -209,6 +215,8 @@ class Shooting:
                        integrator=self.choice)
         new.start_projection = self.start_projection
         new.pin_boundary = self.pin_boundary
+        new.flow_differences = self.flow_differences
+        new.speculative = self.speculative
         if self.pins is not None and geom.m == self.m:
             new.pins = self.pins
         elif self.pins is not None:  # the columns of y(b) move with the number of nodes
@@ -292,11 +300,25 @@ class Shooting:
         max_steps = self.max_steps if self.step_cap is None else min(self.max_steps, self.step_cap)
         name = self.choice.name
         if name == "dop853":
-            return _rk.integrate_lockstep(self._rhs(x0, h, p, arc, sens), Z0, n, rtol=self.rtol,
-                                          atol=self.atol, first_step=warm, max_steps=max_steps)
+            return self._explicit(Z0, x0, h, p, arc, sens, warm, max_steps)
         if name == "radau":
             return self._radau(Z0, x0, h, p, arc, sens, warm, max_steps)
         return auto_flow(self, Z0, x0, x1, h, p, arc, sens, warm, max_steps)
+
+    def _explicit(self, Z0, x0, h, p, arc, sens, warm, max_steps, **options):
+        """DOP853 in lockstep from the standard layout ``Z0`` (M, n + n (n + k)) (``options``: of
+        :func:`~._rk.integrate_lockstep`); with ``flow_differences`` the sensitivities are those
+        of :class:`~._model.FlowDifferences`, returned in the same layout."""
+        if self.flow_differences:
+            options["lazy_fsal"] = True  # the end stage only when the dense output asks for it
+        if not (sens and self.flow_differences):
+            return _rk.integrate_lockstep(self._rhs(x0, h, p, arc, sens), Z0, self.n, rtol=self.rtol,
+                                          atol=self.atol, first_step=warm, max_steps=max_steps, **options)
+        fd = FlowDifferences(self.model, p, self.model.p_free)
+        res = _rk.integrate_lockstep(fd.rhs(x0, h, arc), fd.start(Z0), self.n, rtol=self.rtol, atol=self.atol,
+                                     first_step=warm, max_steps=max_steps, **options)
+        res.z = fd.sensitivities(res.z)
+        return res
 
     def _radau(self, Z0, x0, h, p, arc, sens, warm, max_steps):
         fun, fun_jac = self._implicit_parts(x0, h, p, arc)
@@ -304,11 +326,31 @@ class Shooting:
                                          first_step=warm, max_steps=max_steps)
 
     def evaluate(self, z, jac=False):
-        """Residual (and Jacobian) at ``z``; never raises for failures of ``fun``/``bc``."""
+        """Residual (and Jacobian) at ``z``; never raises for failures of ``fun``/``bc``.
+
+        With ``speculative`` set, a state-only evaluation integrates the sensitivities too
+        (cheap with :class:`~._model.FlowDifferences` and few unknowns per segment), and
+        the Jacobian asked for next at the same ``z`` (the Newton iteration's refresh after
+        an accepted state-only trial) is assembled from them instead of integrating again.
+        """
+        spec, self._spec = self._spec, None
+        if jac and spec is not None and np.array_equal(spec[0], z):
+            return self._from_pending(spec[1])
         ev = Evaluation(z=z)
         try:
             self._evaluate(ev, jac)
         except UserFunctionError as exc:  # a failing user function is a solver outcome
+            ev.failure, ev.exception = "exception", exc
+        if ev.pending is not None and ev.ok:
+            self._spec = (np.array(z, copy=True), ev)
+        return ev
+
+    def _from_pending(self, spec):
+        """The evaluation ``spec`` (state-only, with sensitivities integrated) with its Jacobian."""
+        ev = replace(spec, pending=None)
+        try:
+            self._jacobian(ev, *spec.pending)
+        except UserFunctionError as exc:
             ev.failure, ev.exception = "exception", exc
         return ev
 
@@ -323,8 +365,9 @@ class Shooting:
         x = self.geom.x(p)
         ev.x = x
         arc = self.geom.seg_arc
+        spec = self.speculative and not jac and not self.choice.switched  # Radau's are not cheap
         with np.errstate(all="ignore"):
-            res = self.flow(Y[:, :-1].T, x[:-1], x[1:], p, arc, sens=jac, warm=self.warm)
+            res = self.flow(Y[:, :-1].T, x[:-1], x[1:], p, arc, sens=jac or spec, warm=self.warm)
         if res.failure != _rk.OK:
             ev.failure = _FAILURE_NAMES[res.failure]
             ev.failed_segment = res.failed_segment
@@ -343,16 +386,23 @@ class Shooting:
             bad = np.flatnonzero(~np.all(np.isfinite(ev.cont), axis=1))
             ev.failed_segment = int(bad[0]) if bad.size else None
             return
-        if jac:
-            M = m - 1
-            S = res.z[:, n:].reshape(M, n, n + k)
-            Phi, G = S[:, :, :n], S[:, :, n:].copy()
-            ev.growth = np.abs(Phi).sum(axis=2).max(axis=1)
-            if self.geom.n_switch:
-                G += self._switch_sensitivity(Y, p, x, phi, Phi)
-            ev.J = self._assemble(Phi, G, Y, p, ys, ev.bcres)
-            if not np.all(np.isfinite(_linear.jacobian_values(ev.J))):
-                ev.failure = "nonfinite"
+        if jac or spec:
+            S = res.z[:, n:].reshape(m - 1, n, n + k)
+            if spec:
+                ev.pending = (S, Y, p, x, phi, ys)
+                return
+            self._jacobian(ev, S, Y, p, x, phi, ys)
+
+    def _jacobian(self, ev, S, Y, p, x, phi, ys):
+        """``ev.J`` and ``ev.growth`` from the integrated sensitivities ``S`` (M, n, n + k)."""
+        n = self.n
+        Phi, G = S[:, :, :n], S[:, :, n:].copy()
+        ev.growth = np.abs(Phi).sum(axis=2).max(axis=1)
+        if self.geom.n_switch:
+            G += self._switch_sensitivity(Y, p, x, phi, Phi)
+        ev.J = self._assemble(Phi, G, Y, p, ys, ev.bcres)
+        if not np.all(np.isfinite(_linear.jacobian_values(ev.J))):
+            ev.failure = "nonfinite"
 
     def _switch_sensitivity(self, Y, p, x, phi, Phi):
         """``f(x_{i+1}^-) dx_{i+1}/dp - Phi_i f(x_i^+) dx_i/dp`` for every segment, (M, n, k)."""

@@ -13,9 +13,9 @@ import numpy as np
 
 from . import _newton
 from ._fallback import fallback_applies, fallback_methods, fallback_solve, should_fall_back
-from ._model import BoundaryConditions, UserFunctionError, UserModel
+from ._model import BoundaryConditions, UserFunctionError, UserModel, speculation_pays
 from ._residuals import rms_residuals
-from ._recording import (SOLVER_NAME, Recorder, abort_record, final_record, options_info,
+from ._recording import (SOLVER_NAME, Recorder, abort_record, final_record, listens, options_info,
                          residual_norms, resolve_telemetry, start_info, termination_report,
                          max_residuals)
 from ._result import STATUS_NAMES, BVPResult, DenseSolution, NodeInterpolant, Status, message_for
@@ -121,8 +121,11 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
         control too).  ``"auto"`` (default): DOP853, and a segment on which it
         takes ``_rk.STIFF_STEPS`` stability-limited steps (Hairer's estimate
         ``|h lambda| > 3``) is integrated by Radau for the rest of the solve; a
-        problem without such steps stays on DOP853 exactly.  ``result.integrator``
-        and ``result.implicit_segments`` say what ran.
+        problem without such steps stays on DOP853 (given ``fun_jac``, exactly as
+        ``"dop853"``; without it the explicit sensitivities are central differences
+        of the flow, cheaper per stage than the variational equations with a
+        finite-difference ``f_y``: docs/engine.md, "Lockstep integration").
+        ``result.integrator`` and ``result.implicit_segments`` say what ran.
     switches : sequence of int, optional
         Multi-arc problems: the indices into ``p`` of the interior switching
         points (strictly increasing inside ``(x[0], x[-1])``).  The interval is
@@ -218,7 +221,8 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
     except BaseException as exc:  # SIGINT, SIGTERM (logging_tools.Terminated), or a bug
         sink.finish(abort_record(exc, record.niter))
         raise
-    sink.finish(final_record(result))
+    if listens(sink):  # a bare NullSink gets no payload (its dense trajectory is not sampled)
+        sink.finish(final_record(result))
     if settings.verbose >= 1:
         print(termination_report(result))
     return result
@@ -301,6 +305,9 @@ def _shooting_system(fun, bc, fun_jac, bc_jac, x, y, p, switches, settings):
     sh = Shooting(umodel, bcs, geom, n, k, settings.rtol, settings.atol, max_steps=settings.max_steps,
                   integrator=settings.integrator)
     sh.pin_boundary = settings.rms_tol is not None
+    if settings.integrator == "auto" and fun_jac is None:  # docs/engine.md, "Where the time goes"
+        sh.flow_differences = True
+        sh.speculative = speculation_pays(n, len(umodel.p_free))
     return sh, y, p
 
 

@@ -17,8 +17,11 @@ def _harmonic(x, y):
 
 def test_singular_problem_reports_singular_jacobian():
     # y'' = -y, y(0) = 0, y(pi) = 1 has no solution: the linear system is singular
+    # (the variational equations: which outcome the iteration through a singular system reaches
+    # is decided by rounding, and the other Jacobians of integrator="auto" round differently)
     x = np.linspace(0, np.pi, 6)
-    res = solve_bvp(_harmonic, lambda ya, yb: np.array([ya[0], yb[0] - 1.0]), x, np.zeros((2, 6)))
+    res = solve_bvp(_harmonic, lambda ya, yb: np.array([ya[0], yb[0] - 1.0]), x, np.zeros((2, 6)),
+                    integrator="dop853")
     assert not res.success
     assert res.status == Status.SINGULAR
     assert "singular" in res.message.lower() and "Try" in res.message

@@ -117,7 +117,8 @@ def test_singular_wrapper_equals_masked_form():
 def test_result_reuses_the_accuracy_check(monkeypatch):
     """One dense output and one ``rms_residuals`` for the check and the result: the same
     numbers as computing both afresh, with fewer calls of ``fun`` (``nfun`` is read before the
-    result's ``rms_residuals``: 3 fewer, the dense output's extra stages)."""
+    result's ``rms_residuals``: fewer by the calls of one dense output, its 3 extra stages and
+    the end stage that ``lazy_fsal`` left out)."""
     from shooting.engine import solver
 
     def fun(x, y):
@@ -132,10 +133,18 @@ def test_result_reuses_the_accuracy_check(monkeypatch):
     monkeypatch.setattr(solver, "_rms_of", lambda sol, model, x, p, seg_arc, ev=None:
                         original(sol, model, x, p, seg_arc))  # no reuse of ev.rms
     from shooting.engine._shooting import Shooting as Sh
-    monkeypatch.setattr(Sh, "dense_output", lambda self, ev: self._dense_output(ev))  # no ev.dense
+    costs = []
+
+    def afresh(self, ev):  # no ev.dense; the calls of fun of each dense output
+        before = self.model.ncalls
+        out = self._dense_output(ev)
+        costs.append(self.model.ncalls - before)
+        return out
+    monkeypatch.setattr(Sh, "dense_output", afresh)
     fresh = solve_bvp(**kw)
+    assert len(costs) == 2 and costs[0] == costs[1] == 4  # one step per segment: 3 + the lazy end stage
     assert res.success and fresh.success
     assert np.array_equal(res.y, fresh.y) and np.array_equal(res.rms_residuals, fresh.rms_residuals)
     xs = np.linspace(0, 1, 37)
     assert np.array_equal(res.sol(xs), fresh.sol(xs)) and np.array_equal(res.sol(xs, 1), fresh.sol(xs, 1))
-    assert res.nfun == fresh.nfun - 3
+    assert res.nfun == fresh.nfun - costs[0]
