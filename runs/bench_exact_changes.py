@@ -24,6 +24,8 @@ hits every variant):
   of a Newton solve whose observed rate cannot reach tol within its budget (``solve_bvp``'s
   ``early_stop=True``, the default, in every solve of ``shoot.ENGINE_OPTIONS``); every other
   variant runs with ``early_stop=False``.
+* ``+step-no-fallback``: ``+early-stop`` without the engine's fallback in the continuation steps
+  (``continuation.STEP_FALLBACK = False``, the default; every other variant runs with True).
 
 Solves: ``p1`` the seed route of P1; ``p2`` the route of P2 from P1 (model change, re-phasing,
 mean-Mach continuation); ``p2-compare``, ``p3-compare`` the comparison of P2 (P3) with its
@@ -49,20 +51,21 @@ import time
 
 import numpy as np
 
-VARIANTS = {"before": ("complex", False, "engine", "none", "none", False),
-            "+alpha": ("real", False, "engine", "none", "none", False),
-            "+shared": ("real", True, "engine", "none", "none", False),
-            "+jacobian": ("real", True, "assembled", "none", "none", False),
-            "+secant": ("real", True, "assembled", "secant", "none", False),
-            "+range-secant": ("real", True, "assembled", "secant", "secant", False),
-            "+early-stop": ("real", True, "assembled", "secant", "none", True)}
+VARIANTS = {"before": ("complex", False, "engine", "none", "none", False, True),
+            "+alpha": ("real", False, "engine", "none", "none", False, True),
+            "+shared": ("real", True, "engine", "none", "none", False, True),
+            "+jacobian": ("real", True, "assembled", "none", "none", False, True),
+            "+secant": ("real", True, "assembled", "secant", "none", False, True),
+            "+range-secant": ("real", True, "assembled", "secant", "secant", False, True),
+            "+early-stop": ("real", True, "assembled", "secant", "none", True, True),
+            "+step-no-fallback": ("real", True, "assembled", "secant", "none", True, False)}
 
 
 def _set(variant):
     from shooting.problems.cruise import continuation, ocp, shoot
 
     (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
-     continuation.RANGE_PREDICTOR, early) = VARIANTS[variant]
+     continuation.RANGE_PREDICTOR, early, continuation.STEP_FALLBACK) = VARIANTS[variant]
     shoot.ENGINE_OPTIONS["early_stop"] = early
 
 
@@ -167,7 +170,7 @@ def bench(solves, repeat, names=None):
     from shooting.problems.cruise import continuation, ocp, shoot
 
     defaults = (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
-                continuation.RANGE_PREDICTOR, dict(shoot.ENGINE_OPTIONS))
+                continuation.RANGE_PREDICTOR, dict(shoot.ENGINE_OPTIONS), continuation.STEP_FALLBACK)
     seeds, sols = {}, {}
     names = list(names or VARIANTS)
     _set(names[0])
@@ -192,7 +195,7 @@ def bench(solves, repeat, names=None):
                 rows.append(dict(solve=kind, variant=v, round=rnd, seconds=time.perf_counter() - t0, **row))
                 print(rows[-1], flush=True)
     (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
-     continuation.RANGE_PREDICTOR, engine_options) = defaults  # the module defaults again
+     continuation.RANGE_PREDICTOR, engine_options, continuation.STEP_FALLBACK) = defaults  # the defaults again
     shoot.ENGINE_OPTIONS.clear()
     shoot.ENGINE_OPTIONS.update(engine_options)
     return rows

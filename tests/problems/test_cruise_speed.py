@@ -239,3 +239,27 @@ def test_exact_stage_priorities_chain_then_finish_then_extras(monkeypatch, tmp_p
     assert min(prio["case"]) > max(prio["finish"]) > max(prio["relaxed"] | prio["free-range"])
     chain = [k for k, _ in seen if k.startswith("case")]
     assert [k for k, _ in seen[:len(chain)]] == chain  # the chain submitted first
+
+
+@pytest.mark.parametrize("step_fallback", [False, True])
+def test_continuation_steps_run_without_the_engine_fallback(monkeypatch, step_fallback):
+    """A continuation step is halved when it fails (the path's own globalization), so by default
+    (``STEP_FALLBACK = False``) the engine's last-resort fallback does not run in it; switched on,
+    every step passes ``fallback=True`` to the engine.  P2's stored solution, one 1 % r_f step."""
+    from shooting.problems.cruise import continuation as cont
+    from shooting.problems.cruise.shoot import J_of
+
+    seen = []
+    real = cont.engine_solve
+
+    def recording(*a, **kw):
+        seen.append(kw.get("fallback", "engine default"))
+        return real(*a, **kw)
+
+    monkeypatch.setattr(cont, "engine_solve", recording)
+    monkeypatch.setattr(cont, "STEP_FALLBACK", step_fallback)
+    ocp, phase, res = _p2_stored()
+    o, r, steps = cont.continuation_to_range(ocp, phase, res, ocp.r_f_m * np.exp(-0.01), max_step=0.02)
+    assert r is not None and r.success and len(steps) == len(seen) == 1
+    assert seen == [step_fallback]
+    assert J_of(o, r) == pytest.approx(0.00161610793061793, rel=0.05)

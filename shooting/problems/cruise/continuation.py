@@ -26,10 +26,16 @@ from .shoot import J_of, engine_solve, resampled_guess, strip_switch_nodes
 
 __all__ = ["continuation_mean_mach", "range_transversality", "continuation_free_range", "continuation_to_range",
            "continuation_to_level", "r_f_second_order", "ensure_minimum_in_range", "secant_guess", "RANGE_BOUNDS",
-           "STEP_MAX_ITER", "MEAN_MACH_PREDICTOR", "RANGE_PREDICTOR"]
+           "STEP_MAX_ITER", "STEP_FALLBACK", "MEAN_MACH_PREDICTOR", "RANGE_PREDICTOR"]
 
 #: iteration budget of a continuation step: a step converges in ~5 iterations or is too long
 STEP_MAX_ITER = 15
+#: the engine's last-resort fallback in a continuation step (mean Mach, r_f): off, because a
+#: failed step is halved anyway (the continuation's own globalization), and a step that only the
+#: fallback converged was rejected (more than 20 iterations in all).  Measured on P4's r_f paths
+#: (docs/profile.md): the fallback ran after each of the 5 failing steps, 71 s in all, and never
+#: converged.  True: the fallback after a failed step, as before
+STEP_FALLBACK = False
 #: bounds of the r_f continuation toward the free-r_f optimum, relative to the seed's r_f
 RANGE_BOUNDS = (0.4, 2.5)
 #: a huge budget of solves: the cruise paths end by their step bounds
@@ -177,7 +183,7 @@ def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, t
             xx, yy, pp = _guess(seed, o.n_switch)
         r = engine_solve(o, periodic_bc(o, phase), xx, yy, pp, tol,
                          max_iter if seed.first else min(max_iter, STEP_MAX_ITER), None, "continuation", verbose,
-                         method=method)
+                         method=method, **({} if seed.first else dict(fallback=STEP_FALLBACK)))
         steps.append((o.mean_mach if seed.first else float(M), bool(r.success), int(r.niter)))
         if r.success:
             done.append((o.mean_mach, r))
@@ -226,7 +232,8 @@ def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: in
     free-r_f problem (transversality H~ = J~ + nu M_bar) is then solved from the bracketing
     solution at the secant estimate of r_f.  If R keeps its sign up to ``bounds`` (times the
     starting r_f), J has no interior minimum in r_f there and no free-r_f optimum is returned.
-    A step that fails, or converges only by the engine's fallback (> 20 iterations), is halved;
+    A step that fails (the engine's fallback off: :data:`STEP_FALLBACK`), or converges only by
+    the engine's fallback when it is on (> 20 iterations), is halved;
     below 0.5 % the path has stalled and the relaxed throttle probes the arcs there.  Every
     solve of the path (fixed-r_f steps, the free-r_f solve) is streamed to ``sinks``; ``method``
     is the engine's root solver of every solve.  ``predictor`` (default :data:`RANGE_PREDICTOR`):
@@ -271,7 +278,7 @@ def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: in
         def run(xx, yy, pp, guess, **options):
             r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), sinks,
                              f"{prev['case']} (r_f continuation, {on.r_f_m:.0f} m)", verbose, method=method,
-                             **options)
+                             **{"fallback": STEP_FALLBACK, **options})
             steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter), guess=guess))
             return r
 
@@ -379,7 +386,8 @@ def continuation_to_range(ocp: CruiseOCP, phase: str, res, target_m: float, tol:
 
         def run(xx, yy, pp, guess, **options):
             r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), None,
-                             f"r_f continuation to {target_m:.0f} m", 0, method=method, **options)
+                             f"r_f continuation to {target_m:.0f} m", 0, method=method,
+                             **{"fallback": STEP_FALLBACK, **options})
             steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter), guess=guess))
             return r
 
