@@ -19,7 +19,13 @@ auto and radau) with the Radau integrator's module switches (``_implicit.NEWTON_
 algorithm before), ``extrapolated+elementwise``, ``extrapolated+column`` (the default); the
 ratio of each to the first.  Merged into the JSON as ``stiff_variant_rows``.
 
-Usage: ``python runs/bench_engine.py [--repeat 7] [--quick] [--stiff-only] [--stiff-variants]``
+``--base DIR`` (stiff rows): also time an unchanged snapshot of the package (``DIR/shooting``,
+imported as ``shooting_base``) in the same interleaved rounds: before and after side by side, with
+fun calls, evaluations and nodes of each, and the ratio ``base / ours``.  ``--integrators auto``
+and ``--jac-only`` keep the stiff rows short (the DOP853 and finite-difference rows take seconds).
+
+Usage: ``python runs/bench_engine.py [--repeat 7] [--quick] [--stiff-only] [--stiff-variants]
+[--base DIR] [--integrators auto,radau,dop853] [--jac-only]``
 """
 from __future__ import annotations
 
@@ -208,14 +214,23 @@ def _stiff_problems():
     return out
 
 
-def bench_stiff(repeat, integrators=("auto", "radau", "dop853")):
+def load_snapshot(base):
+    """``solve_bvp`` of the package snapshot ``base/shooting`` (``bench_overhead.load_snapshot``)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_overhead import load_snapshot as load
+
+    return load(base)
+
+
+def bench_stiff(repeat, integrators=("auto", "radau", "dop853"), base_solver=None, jacs=(True, False)):
     """Stiff rows: scipy's defaults (tol 1e-3) for both solvers, each of our integrators;
-    and scipy at the loosest tol reaching our error (matched accuracy)."""
+    and scipy at the loosest tol reaching our error (matched accuracy); with ``base_solver``
+    the unchanged package too, in the same rounds."""
     rows = []
     for name, fun, jac, bc, x, exact in _stiff_problems():
         y = np.zeros((2, x.size))
         xx = np.linspace(x[0], x[-1], 2001)
-        for use_jac in (True, False):
+        for use_jac in jacs:
             fj = jac if use_jac else None
 
             def err(r):
@@ -229,11 +244,17 @@ def bench_stiff(repeat, integrators=("auto", "radau", "dop853")):
                 def ours():
                     f = _Counted(fun)
                     return solve_bvp(f, bc, x, y, fun_jac=fj, integrator=integ), f.n
+                def before():
+                    f = _Counted(fun)
+                    return base_solver(f, bc, x, y, fun_jac=fj, integrator=integ), f.n
                 res, nf = ours()
                 e = err(res)
                 matched = next((t for t in SCIPY_TOLS if err(theirs(t)[0]) <= e), None)
                 mres, mnf = theirs(matched) if matched is not None else (None, None)
                 calls = [ours, lambda: theirs(1e-3)] + ([lambda: theirs(matched)] if matched else [])
+                if base_solver is not None:
+                    bres, bnf = before()
+                    calls.append(before)
                 times = _best_time(calls, repeat)
                 row = {"problem": name, "stiff": True, "analytic_jacobians": use_jac, "integrator": integ,
                        "ours": {"tol": 1e-3, "time_s": times[0], "error": e, "status": int(res.status),
@@ -246,6 +267,17 @@ def bench_stiff(repeat, integrators=("auto", "radau", "dop853")):
                            "fun_calls": mnf, "nodes": int(mres.x.size)},
                        "time_ratio_scipy_over_ours_default": times[1] / times[0],
                        "time_ratio_scipy_over_ours_matched": None if mres is None else times[2] / times[0]}
+                row["ours"]["evaluations"] = len(res.history)
+                if base_solver is not None:
+                    row["base"] = {"time_s": times[-1], "error": err(bres), "status": int(bres.status),
+                                   "niter": int(bres.niter), "nfev": int(bres.nfev), "evaluations": len(bres.history),
+                                   "fun_calls": bnf, "nodes": int(bres.x.size)}
+                    row["time_ratio_base_over_ours"] = times[-1] / times[0]
+                    row["time_ratio_scipy_over_base_default"] = times[1] / times[-1]
+                    print(f"{'':26s}   before {times[-1] * 1e3:8.1f} ms err {err(bres):8.1e} m {bres.x.size:4d} "
+                          f"calls {bnf:6d} evals {len(bres.history):3d} | after {times[0] * 1e3:8.1f} ms calls {nf:6d} "
+                          f"evals {len(res.history):3d} | before/after {times[-1] / times[0]:.2f} | scipy/before "
+                          f"{times[1] / times[-1]:.3f} scipy/after {times[1] / times[0]:.3f}")
                 rows.append(row)
                 print(f"{name:26s} jac={'y' if use_jac else 'n'} {integ:6s} ours {times[0] * 1e3:8.1f} ms "
                       f"err {e:8.1e} m {res.x.size:4d} calls {nf:6d} impl {res.implicit_segments:3d} | scipy "
@@ -300,7 +332,12 @@ def main(argv=None):
                     help="only the stiff rows (merged into an existing JSON's other rows)")
     ap.add_argument("--stiff-variants", action="store_true",
                     help="only the Radau switches on the stiff problems (merged into an existing JSON)")
+    ap.add_argument("--base", default=None, help="directory holding an unchanged snapshot of shooting/ (stiff rows)")
+    ap.add_argument("--integrators", default="auto,radau,dop853", help="integrators of the stiff rows")
+    ap.add_argument("--jac-only", action="store_true", help="stiff rows with the analytic Jacobian only")
     args = ap.parse_args(argv)
+    stiff_kw = dict(integrators=tuple(args.integrators.split(",")), jacs=(True,) if args.jac_only else (True, False),
+                    base_solver=load_snapshot(args.base) if args.base else None)
     if args.stiff_variants:
         variants = bench_stiff_variants(min(args.repeat, 3))
         old = json.loads(OUT.read_text()) if OUT.exists() else {}
@@ -311,7 +348,7 @@ def main(argv=None):
         print(f"wrote {OUT}")
         return 0
     if args.stiff_only:
-        stiff = bench_stiff(min(args.repeat, 3))
+        stiff = bench_stiff(min(args.repeat, 3), **stiff_kw)
         old = json.loads(OUT.read_text()) if OUT.exists() else {}
         old["stiff_rows"] = stiff
         old.setdefault("environment", {})["stiff_load_average"] = list(os.getloadavg())
@@ -327,7 +364,7 @@ def main(argv=None):
             rows += bench_problem(name, make, rtols, repeat, jac)
     poor = [bench_poor_guess(name, make, period, min(repeat, 3), jac)
             for name, (make, period) in POOR_GUESSES.items() for jac in (True, False)]
-    stiff = bench_stiff(min(repeat, 3))
+    stiff = bench_stiff(min(repeat, 3), **stiff_kw)
     periodic = [r for r in rows if "periodic" in r["problem"] and r["scipy"]["matched_accuracy"]]
     ratios = [r["time_ratio_scipy_over_ours"] for r in periodic]
     summary = {

@@ -71,6 +71,22 @@ def _merged(M, n_cols, parts):
     return out
 
 
+def _grown(choice, M, n_cols, ex, res, x0, x1):
+    """The result of a pass in which some explicit segment was stopped by its growth
+    (``_rk.GROWN``): the evaluation is only there to learn where to cut, so the segments found
+    stiff are remembered (``choice``) but not integrated by Radau, and those known stiff are
+    skipped; their rows (zeros) report no growth.  ``ex``: the explicit segments of ``res``."""
+    if np.any(res.stiff):
+        choice.remember(x0[ex[res.stiff]], x1[ex[res.stiff]])
+        res.z[res.stiff] = 0.0
+    out = _rk.LockstepResult(np.zeros((M, n_cols)), failure=_rk.GROWN, n_steps=np.zeros(M, int),
+                             grown_tau=np.full(M, np.nan), grown_value=np.full(M, np.nan))
+    out.z[ex], out.n_steps[ex], out.n_stages = res.z, res.n_steps, res.n_stages
+    out.grown_tau[ex], out.grown_value[ex] = res.grown_tau, res.grown_value
+    out.failed_segment = int(ex[res.failed_segment])
+    return out
+
+
 def auto_flow(self, Z0, x0, x1, h, p, arc, sens, warm, max_steps):
     """``integrator="auto"`` for :meth:`Shooting.flow <._shooting.Shooting.flow>` of ``self``:
     DOP853 where it is not stiff, Radau IIA elsewhere (:class:`IntegratorChoice`)."""
@@ -83,6 +99,8 @@ def auto_flow(self, Z0, x0, x1, h, p, arc, sens, warm, max_steps):
         sub = slice(None) if whole else ex
         res = self._explicit(Z0[sub], x0[sub], h[sub], p, arc[sub], sens, None if warm is None else warm[sub],
                              max_steps, stiffness=True, stiff_abort=True)
+        if res.failure == _rk.GROWN:  # a partial first pass: see _grown
+            return _grown(self.choice, M, Z0.shape[1], ex, res, x0, x1)
         if whole and not np.any(res.stiff):
             return res  # the DOP853 result itself
         if np.any(res.stiff):

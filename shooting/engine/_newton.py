@@ -64,6 +64,9 @@ class NewtonOptions:
     ``>= early_rate_min``, and the iterations that rate needs more than
     ``early_slack`` times those left; for trust-region steps, :func:`_crawl`: the mean
     factor by which ``|F|`` falls per step over ``early_rates`` steps ``>= early_crawl_min``).
+    ``polish``: at convergence, up to ``polish_steps`` simplified Newton steps while the scaled
+    correction exceeds ``polish_above * tol`` (:meth:`_Newton.converged`; ``solve_bvp`` sets it
+    with scipy's meaning of ``tol``, where ``tol`` here is the integrator's ``rtol``).
     """
 
     tol: float = 1e-8
@@ -89,6 +92,14 @@ class NewtonOptions:
     early_rate_min: float = 0.3
     early_slack: float = 1.5
     early_crawl_min: float = 0.8
+    polish: bool = False
+    polish_above: float = 1e-2
+    polish_steps: int = 2
+
+
+#: a first pass stops a segment once ``||Phi||_inf > max_growth ** GROWTH_STOP``: beyond doubt a
+#: segment to cut (the growth of one between ``max_growth`` and that is measured whole)
+GROWTH_STOP = 2.0
 
 
 def _wnorm(v, w):
@@ -167,12 +178,19 @@ class _Newton:
         self.corrections = []  # (z, |dz|) of the iterates reached by full steps in a row
 
     # -- helpers -------------------------------------------------------------
-    def evaluate(self, z, jac, trial=False):
-        """Evaluate; trial evaluations may not take many more steps than the last good one."""
+    def evaluate(self, z, jac, trial=False, first=False):
+        """Evaluate; trial evaluations may not take many more steps than the last good one.
+
+        ``first``: a conditioning pass (:meth:`condition_initial`): with the Jacobian and node
+        refinement allowed, a segment whose ``||Phi||_inf`` exceeds ``max_growth^GROWTH_STOP``
+        stops there, and the evaluation (failure ``"growth"``) predicts its growth instead.
+        """
         sh = self.sh
         sh.step_cap = self.step_cap if trial else None
+        if first and jac and self.opts.refine and self.opts.max_growth > 1.0:
+            sh.growth_limit = self.opts.max_growth ** GROWTH_STOP
         ev = self._evaluate(sh, z, jac)
-        sh.step_cap = None
+        sh.step_cap = sh.growth_limit = None
         if ev.ok and ev.n_steps is not None and ev.n_steps.size:
             self.step_cap = max(64, 8 * int(ev.n_steps.max()))
         return ev
@@ -196,9 +214,10 @@ class _Newton:
         return z
 
     def split_growth(self, z, ev, segs):
-        """Cut the segments ``segs`` of ``ev`` into pieces by the growth of their ``Phi``."""
+        """Cut the segments ``segs`` of ``ev`` into pieces by the growth of their ``Phi`` (where it
+        grows, for the segments a first pass stopped: ``ev.growth_profile``)."""
         sh, opts = self.sh, self.opts
-        new, z2 = sh.split_by_growth(z, segs, ev.growth, opts.max_growth)
+        new, z2 = sh.split_by_growth(z, segs, ev.growth, opts.max_growth, profiles=ev.growth_profile)
         if new.m > opts.max_nodes:  # not enough room: halve them instead
             return self.split(z, segs, "ill-conditioned segments")
         self.log("info", f"ill-conditioned segments: cutting {len(segs)} segment(s) by growth, "
@@ -224,12 +243,12 @@ class _Newton:
             z = self.place_for_speed(z)
         self.max_placed = min(self.opts.max_nodes, 4 * self.sh.m)
         # self.evaluate (not the bare recorder): the step cap of the first trial comes from here
-        ev = self.evaluate(z, True)
+        ev = self.evaluate(z, True, first=True)
         if ev.ok and self.place:
             m = self.sh.m
             z = self.stragglers(z, ev)  # a segment the placement made too long
             if self.sh.m != m:
-                ev = self.evaluate(z, True)
+                ev = self.evaluate(z, True, first=True)
         return self.condition_initial(z, ev)
 
     def place_for_speed(self, z):
@@ -255,8 +274,25 @@ class _Newton:
         return z
 
     def condition_initial(self, z, ev):
-        """Split segments that cannot be integrated or whose ``Phi`` grows beyond ``max_growth``."""
+        """Split segments that cannot be integrated or whose ``Phi`` grows beyond ``max_growth``.
+
+        The passes stop a segment as soon as its growth is beyond doubt (``first`` of
+        :meth:`evaluate`) and cut it where the growth is predicted; the evaluation returned is
+        a whole one.
+        """
         while True:
+            if ev.failure == "growth":
+                stopped, xs, gs = ev.grown
+                self.log("info", f"first pass: {stopped.size} segment(s) stopped by growth, at x = "
+                         + ", ".join(f"{a:.4g} (||Phi|| {g:.1e}, predicted {ev.growth[i]:.1e})"
+                                     for i, a, g in zip(stopped, xs, gs)))
+                segs = _long_segments(ev, self.opts)
+                if segs and self.can_split(len(segs)):
+                    z = self.split_growth(z, ev, segs)
+                    ev = self.evaluate(z, True, first=True)
+                else:  # no cut allowed: the whole flow
+                    ev = self.evaluate(z, True)
+                continue
             if not ev.ok:
                 if ev.failure == "exception" or ev.failed_segment is None or not self.can_split(1):
                     return z, self.fail(ev, z, "at the initial guess: ")
@@ -267,10 +303,10 @@ class _Newton:
                 if not segs or not self.can_split(len(segs)):
                     return z, ev
                 z = self.split_growth(z, ev, segs)
-                ev = self.evaluate(z, True)
+                ev = self.evaluate(z, True, first=True)
                 continue
             z = self.split(z, segs, why)
-            ev = self.evaluate(z, True)
+            ev = self.evaluate(z, True, first=True)
 
     def stragglers(self, z, ev):
         """Split segments that need more integrator steps than the others (lockstep balance)."""
@@ -326,6 +362,28 @@ class _Newton:
             return self.trust_region_step(dz, w, nF)
         return self.damped_step(dz, w, nF)
 
+    def converged(self, z, ev, dz):
+        """The CONVERGED Outcome at ``z`` (evaluation ``ev``, Newton correction ``dz`` there).
+
+        With ``polish``, while the scaled correction is above ``polish_above`` times ``tol``
+        (at most ``polish_steps`` times): the simplified Newton step ``z + dz`` on the factored
+        Jacobian (one state-only integration), kept when it meets the convergence test with a
+        residual no larger; the Newton error then sinks below the integrator's instead of
+        stopping at ``tol``.
+        """
+        opts, lin = self.opts, self.lin
+        for _ in range(opts.polish_steps if opts.polish and not lin.singular else 0):
+            if np.max(np.abs(dz) / (1.0 + np.abs(z))) <= opts.polish_above * opts.tol:
+                break
+            evp = self.evaluate(z + dz, False, trial=True)
+            if not (evp.ok and is_converged(self.sh, evp, opts.tol, opts.bc_tol) and
+                    np.linalg.norm(evp.F) <= np.linalg.norm(ev.F)):
+                break
+            self.log("debug", f"polishing step: |F| {np.linalg.norm(ev.F):.3e} -> {np.linalg.norm(evp.F):.3e}")
+            z, ev = z + dz, evp
+            dz = -lin.solve(ev.F)
+        return self.out(Status.CONVERGED, "", z, ev)
+
     def termination(self, dz, w):
         """Converged, or out of iterations: the Outcome, else None.
 
@@ -335,7 +393,7 @@ class _Newton:
         opts, z, ev = self.opts, self.z, self.ev
         if is_converged(self.sh, ev, opts.tol, opts.bc_tol) and \
                 (self.lin.singular or np.max(np.abs(dz) * w) <= opts.tol):
-            return self.out(Status.CONVERGED, "", z, ev)
+            return self.converged(z, ev, dz)
         if self.niter >= opts.max_iter:
             return self.out(Status.MAX_ITER, f"{self.niter} iterations", z, ev)
         return self.hopeless(float(np.max(np.abs(dz) * w)) if dz.size else 0.0)
@@ -438,7 +496,7 @@ class _Newton:
             wt = 1.0 / (1.0 + np.abs(zt))
             if is_converged(self.sh, evt, opts.tol, opts.bc_tol) and not lin.singular and \
                     np.max(np.abs(dzb) * wt) <= opts.tol:
-                return self.out(Status.CONVERGED, "", zt, evt)
+                return self.converged(zt, evt, dzb)
             theta = _wnorm(dzb, w) / ndz if ndz > 0 else 0.0
             if _monotone(theta, lam, float(np.linalg.norm(evt.F)), nF, opts.residual_growth):
                 accepted = True

@@ -49,5 +49,6 @@ def failure_status(ev):
         return Status.EXCEPTION, str(ev.exception)
     if ev.failure == "nonfinite":
         return Status.NONFINITE, seg or "boundary conditions or Jacobian"
-    kind = {"underflow": "step size underflow", "max_steps": "too many steps"}[ev.failure]
+    kind = {"underflow": "step size underflow", "max_steps": "too many steps",
+            "growth": "transition matrix growth beyond max_growth**2 in the first pass"}.get(ev.failure, ev.failure)
     return Status.INTEGRATION_FAILED, f"{kind} in {seg}" if seg else kind

@@ -40,8 +40,8 @@ _SAFETY = 0.9
 _MIN_FACTOR = 0.2
 _MAX_FACTOR = 10.0
 
-# failure codes
-OK, NONFINITE, UNDERFLOW, MAX_STEPS = 0, 1, 2, 3
+# failure codes (``GROWN``: some segment was stopped by the ``growth`` limit, the others finished)
+OK, NONFINITE, UNDERFLOW, MAX_STEPS, GROWN = 0, 1, 2, 3, 4
 
 
 @dataclass
@@ -79,6 +79,9 @@ class LockstepResult:
     n_explicit_kept : int or None
         ``method="mixed"`` (segments of both kinds): ``kept[:n_explicit_kept]`` are
         DOP853 steps, the rest Radau steps.
+    grown_tau, grown_value : (M,) ndarray or None
+        With ``growth``: where (normalized) each segment stopped by the growth limit stopped
+        and the growth measure it had reached there (NaN for the segments that finished).
     """
 
     z: np.ndarray
@@ -92,6 +95,8 @@ class LockstepResult:
     stiff_steps: np.ndarray | None = None
     stiff: np.ndarray | None = None
     n_explicit_kept: int | None = None
+    grown_tau: np.ndarray | None = None
+    grown_value: np.ndarray | None = None
 
 
 class DenseSegments:
@@ -254,7 +259,7 @@ def _h_lambda(h, K, z_new, z_stage, n_err):
 
 
 def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps=10000, keep=True,
-                       stiffness=False, stiff_abort=False, lazy_fsal=False):
+                       stiffness=False, stiff_abort=False, lazy_fsal=False, growth=None):
     """Integrate ``dZ/dtau = rhs(tau, Z, idx)`` from ``tau = 0`` to 1 for all segments together.
 
     Only the segments still running are evaluated: a segment that has reached ``tau = 1``
@@ -294,6 +299,13 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
         kept stage is NaN until then, the next stage ``k_first`` of the finished segments 0).
         With one step per segment this is one call of ``rhs`` in 13; the finiteness of ``f``
         at the end of a segment is then not tested.
+    growth : (callable, float), optional
+        ``(measure, limit)``: ``measure(Z, idx) -> (len(idx),)`` the growth of the segments
+        ``idx`` at their augmented states ``Z`` (e.g. ``||Phi||_inf``); a segment whose growth
+        exceeds ``limit`` after an accepted step short of ``tau = 1`` stops there (its ``z`` is
+        the state reached; ``grown_tau``, ``grown_value`` say where and how much), the others go
+        on, and the result's ``failure`` is ``GROWN`` unless another failure came first.  The
+        numbers of the segments that finish are the same as without it.
 
     Returns
     -------
@@ -320,6 +332,8 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
     res = LockstepResult(z)
     stiff = np.zeros(M, int) if stiffness else None
     need_first = True  # some segment has no accepted step yet (``first`` is NaN there)
+    if growth is not None:
+        grown_tau, grown_value = np.full(M, np.nan), np.full(M, np.nan)
     for _ in range(max_steps):
         act = every if not done.any() else np.flatnonzero(~done)
         na = act.size
@@ -386,6 +400,15 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
             z[act] = np.where(accept[:, None], z_new, za)
             k_first[act] = np.where(accept[:, None], K[_NS], K[0])
             fin = accept & last
+        if growth is not None:
+            over = accept & ~fin
+            if over.any():
+                g = growth[0](z_new, act)
+                over &= g > growth[1]
+                if over.any():
+                    grown_tau[act[over]] = tau[act[over]]
+                    grown_value[act[over]] = g[over]
+                    fin = fin | over
         if stiff_abort:
             fin = fin | (stiff[act] >= STIFF_STEPS)
         done[act] = fin
@@ -408,4 +431,9 @@ def integrate_lockstep(rhs, z0, n_err, *, rtol, atol, first_step=None, max_steps
     res.stiff_steps = stiff
     if stiff_abort:
         res.stiff = stiff >= STIFF_STEPS
+    if growth is not None:
+        res.grown_tau, res.grown_value = grown_tau, grown_value
+        stopped = np.flatnonzero(~np.isnan(grown_tau))
+        if stopped.size and res.failure == OK:
+            res.failure, res.failed_segment = GROWN, int(stopped[0])
     return res

@@ -142,11 +142,13 @@ class Evaluation:
     J: np.ndarray | None = None
     cont: np.ndarray | None = None  # (m-1, n) continuity defects
     bcres: np.ndarray | None = None
-    failure: str | None = None  # None, "nonfinite", "underflow", "max_steps", "exception"
+    failure: str | None = None  # None, "nonfinite", "underflow", "max_steps", "exception", "growth"
     failed_segment: int | None = None
     exception: BaseException | None = None
     phi: np.ndarray | None = None  # (m-1, n) segment end states
-    growth: np.ndarray | None = None  # (m-1,) ||Phi_i||_inf
+    growth: np.ndarray | None = None  # (m-1,) ||Phi_i||_inf (failure "growth": predicted, see grown)
+    growth_profile: dict | None = None  # failure "growth": {segment: (tau (Q+1,), log growth (Q+1,))}
+    grown: tuple | None = None  # failure "growth": (segments (K,), x where stopped (K,), ||Phi||_inf there (K,))
     n_steps: np.ndarray | None = None
     kept: list | None = None  # the integrator's accepted steps (state stages)
     x: np.ndarray | None = None  # node positions
@@ -161,7 +163,41 @@ class Evaluation:
         return self.failure is None
 
 
-_FAILURE_NAMES = {_rk.NONFINITE: "nonfinite", _rk.UNDERFLOW: "underflow", _rk.MAX_STEPS: "max_steps"}
+_FAILURE_NAMES = {_rk.NONFINITE: "nonfinite", _rk.UNDERFLOW: "underflow", _rk.MAX_STEPS: "max_steps",
+                  _rk.GROWN: "growth"}
+
+#: points per segment at which the logarithmic norm of ``f_y`` is sampled to predict the growth
+#: of a segment stopped by the growth limit (:meth:`Shooting.predicted_growth`)
+GROWTH_SAMPLES = 64
+#: weight of a uniform part in the cut profile of :func:`_equal_growth` (below 0.5, so that a piece
+#: still grows by less than ``max_growth``): keeps the pieces where the bound sees little growth from
+#: getting long (shock layer: 3 % fewer calls of ``fun`` than without it)
+GROWTH_BLEND = 0.25
+
+
+def log_norm(J):
+    """Logarithmic infinity-norm ``max_i (J_ii + sum_{j != i} |J_ij|)`` of each matrix, (M,).
+
+    ``J`` (M, n, n).  ``d ||Phi||_inf / dx <= mu(f_y) ||Phi||_inf`` along the flow.
+    """
+    d = np.diagonal(J, axis1=1, axis2=2)
+    return (np.abs(J).sum(axis=2) - np.abs(d) + d).max(axis=1)
+
+
+def _equal_growth(pieces, profile):
+    """The interior cut points (pieces - 1,) in (0, 1) of a segment cut into ``pieces`` pieces:
+    equal ones without a ``profile``, else of equal parts of ``profile = (tau, cumulative log
+    growth)`` normalized to 1 plus ``GROWTH_BLEND tau`` (which also keeps the cuts distinct where
+    the profile is flat)."""
+    uniform = np.arange(1, pieces) / pieces
+    if profile is None:
+        return uniform
+    tau, cum = profile
+    if not (np.all(np.isfinite(cum)) and cum[-1] > 0):
+        return uniform
+    cum = cum / cum[-1] + (GROWTH_BLEND + 1e-6) * tau
+    cuts = np.interp(uniform * cum[-1], cum, tau)
+    return cuts if np.all(np.diff(np.concatenate([[0.0], cuts, [1.0]])) > 1e-9) else uniform
 
 
 class Shooting:
@@ -189,6 +225,9 @@ class Shooting:
         self.rtol, self.atol, self.max_steps = rtol, atol, max_steps
         self.warm = None  # per-segment warm-start steps
         self.step_cap = None  # a lower step limit for trial evaluations
+        # growth limit of a first pass: a segment whose ||Phi||_inf exceeds it stops there (the
+        # evaluation fails with "growth" and predicts where to cut, see predicted_growth)
+        self.growth_limit = None
         self.start_projection = None  # (n, n): a segment starting at x = a starts from B y (singular term)
         self.pin_boundary = False  # satisfy one-variable boundary conditions exactly (see pinned)
         self.pins = None  # (rows, columns, coefficients) of those conditions, from the last Jacobian
@@ -311,11 +350,24 @@ class Shooting:
         of :class:`~._model.FlowDifferences`, returned in the same layout."""
         if self.flow_differences:
             options["lazy_fsal"] = True  # the end stage only when the dense output asks for it
+        n, c = self.n, self.n + self.k
+        limit = self.growth_limit if sens else None
         if not (sens and self.flow_differences):
+            if limit is not None:
+                def measure(Z, idx):  # ||Phi||_inf of the variational columns
+                    return np.abs(Z[:, n:].reshape(idx.size, n, c)[:, :, :n]).sum(axis=2).max(axis=1)
+                options["growth"] = (measure, limit)
             return _rk.integrate_lockstep(self._rhs(x0, h, p, arc, sens), Z0, self.n, rtol=self.rtol,
                                           atol=self.atol, first_step=warm, max_steps=max_steps, **options)
         fd = FlowDifferences(self.model, p, self.model.p_free)
-        res = _rk.integrate_lockstep(fd.rhs(x0, h, arc), fd.start(Z0), self.n, rtol=self.rtol, atol=self.atol,
+        Zfd = fd.start(Z0)
+        if limit is not None:
+            def measure(Z, idx):  # ||Phi||_inf of the central differences of the copies
+                zr = Z.reshape(idx.size, -1, n)
+                Phi_t = (zr[:, 1:n + 1] - zr[:, n + 1:2 * n + 1]) / (2.0 * fd.dy[idx][:, :, None])
+                return np.abs(Phi_t).sum(axis=1).max(axis=1)  # (Phi_t[:, j, a] = Phi[a, j])
+            options["growth"] = (measure, limit)
+        res = _rk.integrate_lockstep(fd.rhs(x0, h, arc), Zfd, self.n, rtol=self.rtol, atol=self.atol,
                                      first_step=warm, max_steps=max_steps, **options)
         res.z = fd.sensitivities(res.z)
         return res
@@ -368,6 +420,10 @@ class Shooting:
         spec = self.speculative and not jac and not self.choice.switched  # Radau's are not cheap
         with np.errstate(all="ignore"):
             res = self.flow(Y[:, :-1].T, x[:-1], x[1:], p, arc, sens=jac or spec, warm=self.warm)
+        if res.failure == _rk.GROWN:
+            ev.failure, ev.failed_segment = "growth", res.failed_segment
+            self._grown(ev, res, Y, p, x)
+            return
         if res.failure != _rk.OK:
             ev.failure = _FAILURE_NAMES[res.failure]
             ev.failed_segment = res.failed_segment
@@ -392,6 +448,75 @@ class Shooting:
                 ev.pending = (S, Y, p, x, phi, ys)
                 return
             self._jacobian(ev, S, Y, p, x, phi, ys)
+
+    def _grown(self, ev, res, Y, p, x):
+        """``ev.growth`` and ``ev.growth_profile`` of a first pass some segments of which were
+        stopped by ``growth_limit`` (``res.failure == GROWN``): the finished segments' own
+        ``||Phi||_inf``, the stopped ones' predicted by :meth:`predicted_growth`."""
+        n = self.n
+        S = res.z[:, n:].reshape(self.m - 1, n, n + self.k)
+        with np.errstate(all="ignore"):
+            ev.growth = np.abs(S[:, :, :n]).sum(axis=2).max(axis=1)
+        stopped = np.flatnonzero(~np.isnan(res.grown_tau))
+        total, profiles = self.predicted_growth(Y, p, x, stopped, res.grown_tau[stopped],
+                                                res.grown_value[stopped])
+        ev.growth[stopped] = total
+        ev.growth_profile = profiles
+        tau = res.grown_tau[stopped]
+        ev.grown = (stopped, x[stopped] + tau * (x[stopped + 1] - x[stopped]), res.grown_value[stopped])
+
+    def predicted_growth(self, Y, p, x, segs, tau_s, g_s, samples=GROWTH_SAMPLES):
+        """Growth of segments stopped early, predicted from the logarithmic norm of ``f_y``.
+
+        Segment ``segs[j]`` reached ``||Phi||_inf = g_s[j]`` at its normalized ``tau_s[j]``.
+        The rate bound ``mu(f_y)`` (:func:`log_norm`, clipped at 0) is sampled at ``samples``
+        midpoints along the straight line between the node states and scaled so that its
+        integral up to ``tau_s`` is the observed ``log g_s``: the segment's predicted log growth
+        is that integral up to 1.  When the bound sees no growth where there was some, the
+        observed rate is extrapolated uniformly.
+
+        Parameters
+        ----------
+        Y : (n, m) ndarray
+            Node states.
+        p : (k,) ndarray
+        x : (m,) ndarray
+            Node positions.
+        segs : (K,) int ndarray
+        tau_s, g_s : (K,) ndarray
+
+        Returns
+        -------
+        total : (K,) ndarray
+            Predicted ``||Phi||_inf`` over each whole segment (at least ``g_s``).
+        profiles : dict
+            ``{segment: (tau (samples + 1,), cumulative log growth (samples + 1,))}``, the
+            predicted growth profile (:meth:`split_by_growth` cuts it into equal parts).
+        """
+        K, Q = segs.size, samples
+        if not K:
+            return np.zeros(0), {}
+        grid = np.linspace(0.0, 1.0, Q + 1)
+        t = (np.arange(Q) + 0.5) / Q
+        y0, y1 = Y[:, segs], Y[:, segs + 1]
+        h = x[segs + 1] - x[segs]
+        xq = (x[segs][:, None] + t * h[:, None]).reshape(-1)
+        yq = (y0[:, :, None] + t * (y1 - y0)[:, :, None]).reshape(self.n, K * Q)
+        log_g = np.log(np.maximum(g_s, 1.0))
+        try:
+            with np.errstate(all="ignore"):
+                _, J, _ = self.model.f_jac(xq, yq, p, np.repeat(self.geom.seg_arc[segs], Q))
+                rate = np.maximum(log_norm(J), 0.0).reshape(K, Q) * np.abs(h)[:, None]
+        except UserFunctionError:
+            rate = np.full((K, Q), np.nan)
+        cum = np.concatenate([np.zeros((K, 1)), np.cumsum(rate, axis=1) / Q], axis=1)
+        seen = np.array([np.interp(ts, grid, c) for ts, c in zip(tau_s, cum)])
+        informative = np.isfinite(cum[:, -1]) & (seen > 0)
+        with np.errstate(all="ignore"):
+            cum = np.where(informative[:, None], cum * (log_g / np.where(informative, seen, 1.0))[:, None],
+                           grid * (log_g / np.maximum(tau_s, 1e-12))[:, None])
+        total = np.exp(np.maximum(cum[:, -1], log_g))
+        return total, {int(i): (grid, c) for i, c in zip(segs, cum)}
 
     def _jacobian(self, ev, S, Y, p, x, phi, ys):
         """``ev.J`` and ``ev.growth`` from the integrated sensitivities ``S`` (M, n, n + k)."""
@@ -532,15 +657,17 @@ class Shooting:
         segs = np.unique(np.asarray(segs, int))
         return self.insert(z, segs, np.full(segs.size, 0.5), self.midpoints(z, segs))
 
-    def split_by_growth(self, z, segs, growth, max_growth, safety=1.5, max_pieces=64):
-        """(new Shooting, new z) with each segment of ``segs`` cut into equal pieces by its growth.
+    def split_by_growth(self, z, segs, growth, max_growth, safety=1.5, max_pieces=64, profiles=None):
+        """(new Shooting, new z) with each segment of ``segs`` cut into pieces by its growth.
 
         A segment whose transition matrix has ``||Phi||_inf = g > max_growth``
         is cut into ``ceil(safety log g / log max_growth)`` pieces (at least 2,
         at most ``max_pieces``), so that each piece grows by about
-        ``max_growth^(1/safety)`` when the growth rate is uniform.  The new node
-        states interpolate the node states linearly: the flow across a segment
-        that grows this much is what cannot be trusted.
+        ``max_growth^(1/safety)``: equal pieces (a uniform growth rate), or, for a
+        segment with a growth profile in ``profiles`` (``{segment: (tau, cumulative
+        log growth)}``, :meth:`predicted_growth`), pieces of equal predicted growth.
+        The new node states interpolate the node states linearly: the flow across a
+        segment that grows this much is what cannot be trusted.
         """
         segs = np.asarray(segs, int)
         g = np.maximum(np.asarray(growth, float)[segs], max_growth * 1.0001)
@@ -549,7 +676,8 @@ class Shooting:
         pieces = np.clip(np.ceil(safety * np.where(np.isfinite(ratio), ratio, max_pieces)), 2,
                          max_pieces).astype(int)
         rep = np.repeat(segs, pieces - 1)
-        taus = np.concatenate([np.arange(1, q) / q for q in pieces])
+        profiles = profiles or {}
+        taus = np.concatenate([_equal_growth(q, profiles.get(int(i))) for i, q in zip(segs, pieces)])
         Y, _ = self.unpack(z)
         y0, y1 = Y[:, rep].T, Y[:, rep + 1].T
         return self.insert(z, rep, taus, y0 + taus[:, None] * (y1 - y0))

@@ -317,7 +317,8 @@ def _newton_options(s):
                                  max_growth=s.max_growth, refine=s.refine,
                                  steps_per_segment=s.steps_per_segment,
                                  theta_reuse=0.1 if s.reuse_jacobian else 0.0,
-                                 xtol=min(1e-12, 1e-2 * s.tol), early_stop=s.early_stop)
+                                 xtol=min(1e-12, 1e-2 * s.tol), early_stop=s.early_stop,
+                                 polish=s.rms_tol is not None)
 
 
 def _solve(sh, z0, settings, record):

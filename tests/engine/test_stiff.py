@@ -204,3 +204,87 @@ def test_radau_sensitivity_error_does_not_resolve_a_decaying_transient_to_atol()
     Phi = with_phi.z[0, 2:].reshape(2, 2)
     np.testing.assert_allclose(Phi[0], [1.0, 1e-3 / 0.5 * (1 - 1e-3 / 0.25)], rtol=1e-3)  # y(1) wrt y(.5), y'(.5)
     assert abs(Phi[1, 1]) < 1e-20 and Phi[1, 0] == 0.0
+
+
+# -- the growing segment of a first pass: stopped, predicted, cut once ------------------------
+def test_lockstep_growth_limit_stops_only_the_growing_segment():
+    from shooting.engine import _rk
+    rates = np.array([20.0, 1.0, -3.0])  # y' = r y with its sensitivity: ||Phi|| = e^(r tau)
+
+    def rhs(tau, Z, idx):
+        return Z * rates[idx][:, None]
+    z0 = np.tile([1.0, 1.0], (3, 1))
+    opts = dict(rtol=1e-8, atol=1e-10)
+    free = _rk.integrate_lockstep(rhs, z0, 1, **opts)
+    limit = 1e4
+
+    def measure(Z, idx):
+        return np.abs(Z[:, 1])
+    cut = _rk.integrate_lockstep(rhs, z0, 1, growth=(measure, limit), **opts)
+    assert free.failure == _rk.OK and cut.failure == _rk.GROWN and cut.failed_segment == 0
+    # the others finish with the very same numbers
+    assert np.array_equal(cut.z[1:], free.z[1:]) and np.array_equal(cut.n_steps[1:], free.n_steps[1:])
+    assert np.isnan(cut.grown_tau[1:]).all()
+    tau, g = cut.grown_tau[0], cut.grown_value[0]
+    assert 0 < tau < 0.7 and g > limit and cut.n_steps[0] < free.n_steps[0]
+    assert abs(np.log(g) - 20.0 * tau) < 1e-6  # where it stopped, what it had grown
+    assert cut.z[0, 1] == pytest.approx(g)
+
+
+def test_shock_layer_first_pass_stops_the_growing_segments_and_cuts_once():
+    # the transition matrix grows by e^375 on [-1, -0.5] and e^125 on [-0.5, 0]: the first pass
+    # stops both segments at ||Phi|| > max_growth^2 instead of integrating them whole, the
+    # logarithmic norm of f_y predicts the rest, and one cut into pieces of equal predicted
+    # growth suffices (the uniform cuts needed a second one: 5 -> 86 -> 91 nodes)
+    fun, jac, exact = shock(1e-3)
+    x = np.linspace(-1, 1, 5)
+    calls = [0]
+
+    def counted(x_, y_):
+        calls[0] += 1
+        return fun(x_, y_)
+    res = solve_bvp(counted, shock_bc, x, np.zeros((2, 5)), fun_jac=jac)
+    assert res.success
+    h = res.history
+    assert h[0]["failure"] == "growth" and h[0]["n_nodes"] == 5
+    assert all(e["failure"] == "" and e["n_nodes"] == res.x.size for e in h[1:])
+    assert 60 < res.x.size < 110
+    assert len(h) <= 4
+    xt = np.linspace(-1, 1, 801)
+    assert np.abs(res.sol(xt)[0] - exact(xt)).max() < 1e-5
+    assert np.all(res.rms_residuals <= 1e-3)
+    assert calls[0] < 2500  # 4667 with the whole first pass and the second cut
+
+
+def test_growth_prediction_from_the_logarithmic_norm():
+    # y'' = -x y' / eps (the shock layer's homogeneous part): ||Phi||_inf grows by about
+    # exp((x0^2 - x1^2) / 2 eps); stopped a fifth of the way, the prediction is the whole growth
+    from shooting.engine._model import BoundaryConditions, UserModel
+    from shooting.engine._shooting import Geometry, Shooting
+    fun, jac, _ = shock(1e-3)
+    model = UserModel(fun, jac, 2, 0)
+    sh = Shooting(model, BoundaryConditions(shock_bc, None, 2, 0), Geometry.single([-1.0, -0.5, 0.0]),
+                  2, 0, 1e-6, 1e-8)
+    Y, x = np.zeros((2, 3)), np.array([-1.0, -0.5, 0.0])
+    segs = np.array([0, 1])
+    tau_s = np.array([0.2, 0.2])
+    exact_log = lambda a, b: (a * a - b * b) / 2e-3  # noqa: E731
+    g_s = np.exp([exact_log(-1.0, -0.9), exact_log(-0.5, -0.4)])
+    total, prof = sh.predicted_growth(Y, np.zeros(0), x, segs, tau_s, g_s)
+    np.testing.assert_allclose(np.log(total), [exact_log(-1.0, -0.5), exact_log(-0.5, 0.0)], rtol=0.02)
+    tau, cum = prof[1]
+    assert np.all(np.diff(cum) >= 0) and cum[-1] == pytest.approx(np.log(total[1]))
+
+
+def test_polishing_steps_take_the_newton_error_below_the_integrators():
+    # Butler-Volmer boundary conditions (scipy's test problem), exact solution y = a + b x from
+    # the two boundary equations solved to 40 digits (scipy's test data round b to 8 digits,
+    # an error of 8e-8 at x = 0.1): the Newton iteration used to stop at |bc| 2.9e-7
+    from scipy.integrate.tests import test_bvp as sp
+    a, b = -0.13426437448537159358, -1.1308716060662070661
+    x = np.linspace(0, 0.1, 5)
+    res = solve_bvp(sp.nonlin_bc_fun, sp.nonlin_bc_bc, x, np.zeros((2, 5)))
+    assert res.success
+    xt = np.linspace(0, 0.1, 201)
+    assert np.abs(res.sol(xt)[0] - (a + b * xt)).max() < 1e-9  # 3.4e-9 before, scipy 8.4e-8
+    assert res.max_bc_residual < 1e-7
