@@ -90,7 +90,9 @@ def _exact_errors():
     return {
         "exp (no params)": err(0, 1, t.exp_sol, 0),
         "sturm_liouville": err(0, np.pi, lambda x: t.sl_sol(x, [1.0]), 0),
-        "nonlinear_bc": err(0, 0.1, t.nonlin_bc_sol, 0),
+        # the line through the solution of the two Butler-Volmer equations to 40 digits (scipy's
+        # nonlin_bc_sol rounds the slope to 8 digits, 1.1308709: an error floor of ~8e-8)
+        "nonlinear_bc": err(0, 0.1, lambda x: -0.13426437448537159358 - 1.1308716060662070661 * x, 0),
         "emden (singular term)": err(0, 1, t.emden_sol, 0),
         "big n=60": err(0, 1, lambda x: np.tile(t.big_sol(x, 30), (30, 1)), slice(None, None, 2)),
         "big n=60 with parameters": err(0, np.pi, lambda x: t.big_sol_with_parameters(x, [1.0, 1.0]),
