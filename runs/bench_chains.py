@@ -13,7 +13,8 @@ final status, fuel and J; the final fuel is compared with the first variant's (t
 Writes ``runs/out/bench_chains.json`` and ``runs/out/bench_chains.md`` (the rows of K not run this
 time, e.g. by another process, are kept unless ``--fresh``).
 
-Usage: ``python runs/bench_chains.py [--periods 2 3] [--variants none/halving secant/adaptive ...]``
+Usage: ``python runs/bench_chains.py [--periods 2 3] [--variants none/halving secant/adaptive ...]
+[--save-restart DIR]``
 """
 from __future__ import annotations
 
@@ -72,6 +73,8 @@ def main(argv=None):
     ap.add_argument("--periods", type=int, nargs="+", default=[2])
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS))
     ap.add_argument("--fresh", action="store_true", help="drop the rows of other K already in the JSON")
+    ap.add_argument("--save-restart", metavar="DIR", help="write each converged chain's restart (x, y, p, arcs) "
+                    "to DIR/chain_K<K>_phi0_restart.json, the format of tests/problems/data")
     args = ap.parse_args(argv)
 
     counter = _Counter(cs.solve_bvp)
@@ -123,7 +126,11 @@ def main(argv=None):
                        engine_solves=counter.solves, failed_solves=counter.failed, iterations=counter.iterations,
                        status=int(res["status"]), status_name=sd.DampedStatus(int(res["status"])).name,
                        success=bool(res["success"]), fuel_kg=res.get("fuel_kg"), J_kg_m=res.get("J_kg_m"),
-                       throttle_arcs=res.get("throttle_arcs"),
+                       throttle_arcs=res.get("throttle_arcs"), mean_mach=res.get("mean_mach"),
+                       J_ss_kg_m=res.get("J_ss_kg_m"), saving_vs_steady_pct=(res.get("savings_pct") or {}).get("steady"),
+                       bc_residual_max=res.get("bc_residual_max"), cycle_ratio_residuals=res.get("cycle_ratio_residuals"),
+                       cycles=[{k: c[k] for k in ("r_end_m", "fuel_kg", "specific_energy_end_J_kg")}
+                               for c in res.get("cycles") or []],
                        period_of_arc=None if res.get("restart") is None else
                        [int(k) for k in res["restart"]["period_of_arc"]],
                        coupling=dict(time_s=captured.get("time_s"), success=captured.get("success"),
@@ -142,6 +149,8 @@ def main(argv=None):
                 row["fuel_rel_vs_stored"] = abs(row["fuel_kg"] / ref["fuel_kg"] - 1.0)
             row["speedup_vs_first"] = base["time_s"] / dt
             rows.append(row)
+            if args.save_restart and res.get("restart") is not None:
+                _save_restart(Path(args.save_restart) / f"chain_K{K}_phi0_restart.json", K, res)
             print(f"K = {K}, {v}: {dt:.1f} s, {row['engine_solves']} solves ({row['failed_solves']} failed), "
                   f"{row['iterations']} iterations, {row['status_name']}, fuel {row['fuel_kg']}", flush=True)
 
@@ -162,6 +171,15 @@ def main(argv=None):
     OUT.write_text(json.dumps(doc, indent=1, default=_json))
     MD.write_text(table + "\n")
     print(table)
+
+
+def _save_restart(path: Path, K: int, res) -> None:
+    """A converged chain's restart in the format of tests/problems/data/chain_K2_phi0_restart.json."""
+    rs = res["restart"]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(dict(drawdown=0.0, periods=K, fuel_kg=res["fuel_kg"],
+                                   **{k: np.asarray(rs[k]).tolist() for k in ("x", "y", "p", "throttles",
+                                                                              "period_of_arc")})))
 
 
 def _json(o):

@@ -1,7 +1,11 @@
-"""Multi-period damped chains: the coupling homotopy's start is exact, and a K = 2 chain (solved
-again from its stored restart, tests/problems/data/chain_K2_phi0_restart.json, written from
-``shooting solve --case damped-P5 --periods 2 --drawdown 0``) holds every cycle-boundary condition
-to 1e-9.  The continuation itself (about 3 minutes for K = 2) runs in the main job."""
+"""Multi-period damped chains: the coupling homotopy's start is exact, and the K = 2 and K = 4 chains
+(solved again from their stored restarts, tests/problems/data/chain_K2_phi0_restart.json, written
+from ``shooting solve --case damped-P5 --periods 2 --drawdown 0``, and chain_K4_phi0_restart.json,
+the coupling's u = 1 point restructured once, the chain ``runs/bench_chains.py --periods 4`` reaches,
+6724.0447 kg) hold every cycle-boundary condition to 1e-9.
+The restructuring reads a converged chain's own arcs off its switching function, period by period,
+and seeds a period's first arc with that period's own costates.  The continuation itself (minutes
+to half an hour per K) runs in the main job."""
 import dataclasses
 import json
 import os
@@ -12,7 +16,10 @@ import pytest
 
 from shooting.problems.cruise import chain_coupling as cc
 from shooting.problems.cruise.chain_coupling import copies_guess
-from shooting.problems.cruise.damped import chain_problem, damped_setup, solve_chain_problem
+from shooting.problems.cruise.chain_seed import stacked_guess
+from shooting.problems.cruise.chain_solve import chain_report, integrate_chain
+from shooting.problems.cruise.damped import (arcs_from_switching, chain_problem, damped_setup, restructured_guess,
+                                             solve_chain_problem, status_of, trajectory_of)
 from shooting.problems.cruise.damped_result import DampedStatus
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
@@ -29,7 +36,7 @@ def setup():
     return damped_setup()
 
 
-@pytest.mark.parametrize("K", [2, 3])
+@pytest.mark.parametrize("K", [2, 3, 4])
 def test_copies_solve_the_uncoupled_chain_exactly(setup, K):
     rs, (x, y, p) = _load("damped_phi0_restart.json")
     prob1 = chain_problem(setup, 1, setup.e0_J_kg, per_period=tuple(rs["throttles"]))
@@ -43,11 +50,22 @@ def test_copies_solve_the_uncoupled_chain_exactly(setup, K):
     assert np.max(np.abs(coupled.bc(ys[:, 0], ys[:, -1], ps))) > 1e-2  # the copies are not a chain
 
 
+def _per_period(rs):
+    thr, per = rs["throttles"], rs["period_of_arc"]
+    return [tuple(t for t, k in zip(thr, per) if k == kk) for kk in range(max(per) + 1)]
+
+
+def _stored_chain(setup, name):
+    """The stored chain ``name``: its record, problem, restart (x, y, p), integration and report."""
+    rs, guess = _load(name)
+    prob = chain_problem(setup, int(rs["periods"]), setup.e0_J_kg, per_period=_per_period(rs))
+    tr = integrate_chain(prob, guess[1][:, 0], guess[2])
+    return rs, prob, guess, tr, chain_report(prob, tr, guess[2])
+
+
 def test_two_period_chain_holds_its_cycle_conditions(setup):
     rs, guess = _load("chain_K2_phi0_restart.json")
-    thr, per = rs["throttles"], rs["period_of_arc"]
-    per_period = [tuple(t for t, k in zip(thr, per) if k == kk) for kk in range(max(per) + 1)]
-    prob = chain_problem(setup, 2, setup.e0_J_kg, per_period=per_period)
+    prob = chain_problem(setup, 2, setup.e0_J_kg, per_period=_per_period(rs))
     prob, res, rep, steps = solve_chain_problem(setup, prob, guess=guess, max_restructure=0)
     assert res.success and res.niter <= 3
     assert rep["checks"]["passed"] and rep["checks"]["switching_sign_ok"]
@@ -61,9 +79,51 @@ def test_two_period_chain_holds_its_cycle_conditions(setup):
     assert abs(rep["mu"][0]) > 1e-3  # the interior condition is active: the costates jump
     assert min(rep["lengths_m"]) > 0.0
     assert rep["fuel_kg"] == pytest.approx(rs["fuel_kg"], rel=1e-6)
-    from shooting.problems.cruise.damped import status_of
-
     assert status_of(rep)[0] == DampedStatus.OPTIMAL
+
+
+def test_four_period_chain_holds_its_cycle_conditions(setup):
+    """K = 4 at zero drawdown (BC | BCBC | BC | BCBC): re-solved from its restart in a few iterations,
+    every check passed, the ratio matched at every boundary, every multiplier active."""
+    rs, guess = _load("chain_K4_phi0_restart.json")
+    prob = chain_problem(setup, 4, setup.e0_J_kg, per_period=_per_period(rs))
+    assert [len(q) for q in _per_period(rs)] == [2, 4, 2, 4]
+    prob, res, rep, steps = solve_chain_problem(setup, prob, guess=guess, max_restructure=0)
+    assert res.success and res.niter <= 3
+    assert status_of(rep)[0] == DampedStatus.OPTIMAL
+    assert rep["bc_residual_max"] < 1e-9 and max(abs(v) for v in rep["cycle_ratio_residuals"]) < 1e-9
+    assert min(rep["lengths_m"]) > 0.0 and min(abs(v) for v in rep["mu"]) > 1e-2
+    assert rep["cycles"][-1]["specific_energy_end_J_kg"] == pytest.approx(setup.e0_J_kg, rel=1e-9)
+    assert rep["fuel_kg"] == pytest.approx(rs["fuel_kg"], rel=1e-6)
+
+
+@pytest.mark.parametrize("name", ["chain_K2_phi0_restart.json", "chain_K4_phi0_restart.json"])
+def test_switching_function_proposes_a_chains_own_arcs(setup, name):
+    """An optimal chain's switching function gives back its own arcs and switching points: every
+    period read from its own samples (its first one after the costate jump, where Delta has the
+    sign of the period's first arc, not the previous period's last), a sign change at a duplicated
+    junction sample counted."""
+    rs, prob, _, tr, rep = _stored_chain(setup, name)
+    per_thr, edges = arcs_from_switching(prob, rep)
+    assert per_thr == _per_period(rs)
+    L = prob.lengths_m(_load(name)[1][2])
+    np.testing.assert_allclose(edges, np.concatenate([[0.0], np.cumsum(L)]), rtol=0, atol=1e-6 * L.sum())
+
+
+def test_restructured_guess_keeps_the_costate_jumps(setup):
+    """The restructuring's seed of a chain in its own arcs is that chain (every boundary condition
+    but the interpolation's, 1e-8; 1e-11 measured), while the range-interpolated seed starts every period after the
+    first with the previous period's end costates (defects of the size of the jumps, 0.24 measured)."""
+    rs, prob, guess, tr, rep = _stored_chain(setup, "chain_K2_phi0_restart.json")
+    per_thr, edges = arcs_from_switching(prob, rep)
+    x, y, L = restructured_guess(prob, tr, per_thr, edges)
+    p = np.concatenate([L, prob.mu(guess[2])])
+    tr2 = integrate_chain(prob, y[:, 0], p)
+    assert np.max(np.abs(prob.bc(tr2["starts"], tr2["ends"], p))) < 1e-8
+    r, Y = trajectory_of(prob, tr)
+    _, y_old, _ = stacked_guess(r, Y, edges, prob.r_ref)
+    tr3 = integrate_chain(prob, y_old[:, 0], p)
+    assert np.max(np.abs(prob.bc(tr3["starts"], tr3["ends"], p))) > 0.1
 
 
 def test_assembled_blocks_match_central_differences(setup, monkeypatch):

@@ -15,7 +15,8 @@ near u = 0.96): the engine converges to a root with a negative length, which is
 no trajectory.  Such a step is solved again at the same u with the arc merged away
 (:func:`~.damped.drop_negative_arcs`), and the path goes on in the new structure.  Arcs are only
 dropped here; arcs that should appear are found by the switching-function restructuring of
-:func:`~.damped.solve_chain_problem` after u = 1.
+:func:`~.damped.solve_chain_problem` after u = 1 (K = 4, zero drawdown: a coast inside period 2's
+burn, where Delta turns positive between u = 0.90 and 0.95; one restructuring at u = 1 adds it).
 
 **Predictor and step.**  Each step is seeded (:data:`COUPLE_PREDICTOR`) by the secant through the
 last two converged points (the engine's ``predictor="secant"``: stacked node states at the last

@@ -37,7 +37,7 @@ from .routes import case_setup
 
 __all__ = ["DampedSetup", "damped_setup", "end_state", "chain_problem", "seed_guess", "arcs_from_switching",
            "solve_chain_problem", "status_of", "arcs_without_negative", "drop_negative_arcs",
-           "with_arcs"]
+           "with_arcs", "restructured_guess"]
 
 
 @dataclass(frozen=True)
@@ -116,20 +116,25 @@ def seed_guess(s: DampedSetup, prob: ChainProblem, nodes: int = 9):
     return x, y, np.concatenate([L, np.zeros(K - 1)]), info
 
 
-def arcs_from_switching(prob: ChainProblem, rep: dict, min_arc_m: float = 2e3):
+def arcs_from_switching(prob: ChainProblem, rep: dict, min_arc_m: float = 2e3, tol_delta: float = 1e-7):
     """Per-period throttles and arc edges (m) read off a solution's switching function (burn where
-    Delta < 0), arcs shorter than ``min_arc_m`` dropped."""
+    Delta < 0), arcs shorter than ``min_arc_m`` dropped.  Samples with |Delta| below ``tol_delta``
+    max |Delta| (rounding near a switch) keep their arc's throttle, and the samples of a period are
+    those of its arcs (not the previous period's last one at the same range)."""
     h = rep["histories"]
-    r, D = h["r_m"], h["switching_function"]
+    r, D, arc = h["r_m"], h["switching_function"], np.asarray(h["arc"])
+    period = np.asarray(prob.period_of_arc)[arc]
+    own = np.asarray(prob.throttles)[arc] > 0.5
+    burn_all = np.where(np.abs(D) <= tol_delta * np.max(np.abs(D)), own, D < 0)
     per_thr, edges = [], [0.0]
-    for c in rep["cycles"]:
-        sel = (r >= c["r_start_m"]) & (r <= c["r_end_m"])
-        rr, burn = r[sel], D[sel] < 0
+    for k, c in enumerate(rep["cycles"]):
+        sel = period == k
+        rr, burn = r[sel], burn_all[sel]
         cuts = [c["r_start_m"]]
         thr = [float(burn[0])]
         for i in np.flatnonzero(burn[1:] != burn[:-1]):
             rc = 0.5 * (rr[i] + rr[i + 1])
-            if (rc - cuts[-1] >= min_arc_m and c["r_end_m"] - rc >= min_arc_m and rr[i + 1] > rr[i]
+            if (rc - cuts[-1] >= min_arc_m and c["r_end_m"] - rc >= min_arc_m and rr[i + 1] >= rr[i]
                     and float(burn[i + 1]) != thr[-1]):  # a skipped short arc leaves no twin throttles
                 cuts.append(rc)
                 thr.append(float(burn[i + 1]))
@@ -217,12 +222,31 @@ def solve_chain_problem(s: DampedSetup, prob: ChainProblem, guess=None, max_rest
         if status == DampedStatus.NEGATIVE_ARC:
             prob, x, y, p = drop_negative_arcs(prob, res, tr)
         else:
-            r, Y = trajectory_of(prob, tr)
             per_thr, edges = arcs_from_switching(prob, rep)
+            x, y, L = restructured_guess(prob, tr, per_thr, edges)
             prob = with_arcs(prob, per_thr)
-            x, y, L = stacked_guess(r, Y, edges, prob.r_ref)
             p = np.concatenate([L, _mu_guess(prob, rep)])
     return prob, res, rep, steps
+
+
+def restructured_guess(prob: ChainProblem, tr: dict, per_thr, edges):
+    """Nodes, stacked states and lengths (:func:`~.chain_seed.stacked_guess`) of the arcs ``per_thr``
+    with edges ``edges`` (m) from the integrated chain ``tr`` of ``prob``, period by period: a
+    period's first arc starts from that period's own first state (its costates after the jump at
+    the cycle boundary), not from the previous period's end at the same range.
+
+    Returns ``(sigma (nodes,), y (NY A', nodes), lengths (A',) / r_ref)``.
+    """
+    r, Y = trajectory_of(prob, tr)
+    period = np.asarray(prob.period_of_arc)[np.asarray(tr["arc"])]
+    blocks, lengths, a = [], [], 0
+    for k, q in enumerate(per_thr):
+        sel = period == k
+        x, yk, Lk = stacked_guess(r[sel], Y[:, sel], np.asarray(edges)[a:a + len(q) + 1], prob.r_ref)
+        blocks.append(yk)
+        lengths.append(Lk)
+        a += len(q)
+    return x, np.concatenate(blocks, axis=0), np.concatenate(lengths)
 
 
 def with_arcs(prob: ChainProblem, per_thr) -> ChainProblem:
