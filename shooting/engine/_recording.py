@@ -115,7 +115,10 @@ class Recorder:
         if self.verbose >= 2:
             if self.count == 0:
                 print(iteration_header())
-            print(iteration_row(self.count, *max_residuals(sh, ev), sh.m, sh.m - (self.last_m or sh.m)))
+            if ev.failure == "growth":  # a first pass stopped by growth: no residuals (the log says where)
+                print(f"{self.count:^15}{'(stopped: growth)':^30}{sh.m:^15}{sh.m - (self.last_m or sh.m):^15}")
+            else:
+                print(iteration_row(self.count, *max_residuals(sh, ev), sh.m, sh.m - (self.last_m or sh.m)))
         self.last_m = sh.m
         self.count += 1
         return ev

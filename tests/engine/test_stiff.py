@@ -288,3 +288,11 @@ def test_polishing_steps_take_the_newton_error_below_the_integrators():
     xt = np.linspace(0, 0.1, 201)
     assert np.abs(res.sol(xt)[0] - (a + b * xt)).max() < 1e-9  # 3.4e-9 before, scipy 8.4e-8
     assert res.max_bc_residual < 1e-7
+
+
+def test_verbose_table_says_the_first_pass_stopped(capsys):
+    """verbose=2: the row of a first pass stopped by growth says so instead of printing NaN residuals."""
+    fun, jac, _ = shock(1e-3)
+    res = solve_bvp(fun, shock_bc, np.linspace(-1, 1, 5), np.zeros((2, 5)), fun_jac=jac, verbose=2)
+    out = capsys.readouterr().out
+    assert res.success and "(stopped: growth)" in out and "nan" not in out.lower()
