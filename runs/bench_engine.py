@@ -324,6 +324,16 @@ def bench_stiff_variants(repeat, integrators=("auto", "radau")):
     return rows
 
 
+def _merge_rows(key, rows, load_key):
+    """Write ``rows`` under ``key`` into the existing JSON (the other rows kept), with the load average."""
+    old = json.loads(OUT.read_text()) if OUT.exists() else {}
+    old[key] = rows
+    old.setdefault("environment", {})[load_key] = list(os.getloadavg())
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    OUT.write_text(json.dumps(old, indent=2))
+    print(f"wrote {OUT}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7, help="timing rounds (best of)")
@@ -339,22 +349,10 @@ def main(argv=None):
     stiff_kw = dict(integrators=tuple(args.integrators.split(",")), jacs=(True,) if args.jac_only else (True, False),
                     base_solver=load_snapshot(args.base) if args.base else None)
     if args.stiff_variants:
-        variants = bench_stiff_variants(min(args.repeat, 3))
-        old = json.loads(OUT.read_text()) if OUT.exists() else {}
-        old["stiff_variant_rows"] = variants
-        old.setdefault("environment", {})["stiff_variants_load_average"] = list(os.getloadavg())
-        OUT.parent.mkdir(parents=True, exist_ok=True)
-        OUT.write_text(json.dumps(old, indent=2))
-        print(f"wrote {OUT}")
+        _merge_rows("stiff_variant_rows", bench_stiff_variants(min(args.repeat, 3)), "stiff_variants_load_average")
         return 0
     if args.stiff_only:
-        stiff = bench_stiff(min(args.repeat, 3), **stiff_kw)
-        old = json.loads(OUT.read_text()) if OUT.exists() else {}
-        old["stiff_rows"] = stiff
-        old.setdefault("environment", {})["stiff_load_average"] = list(os.getloadavg())
-        OUT.parent.mkdir(parents=True, exist_ok=True)
-        OUT.write_text(json.dumps(old, indent=2))
-        print(f"wrote {OUT}")
+        _merge_rows("stiff_rows", bench_stiff(min(args.repeat, 3), **stiff_kw), "stiff_load_average")
         return 0
     rtols = [1e-10] if args.quick else [1e-8, 1e-10]
     repeat = 3 if args.quick else args.repeat
