@@ -392,12 +392,12 @@ class _Newton:
         the estimated error of ``z``, scaled by ``1 + |z|`` (``w`` its inverse), below ``tol``.
         """
         opts, z, ev = self.opts, self.z, self.ev
-        if is_converged(self.sh, ev, opts.tol, opts.bc_tol) and \
-                (self.lin.singular or np.max(np.abs(dz) * w) <= opts.tol):
+        d = float(np.max(np.abs(dz) * w)) if dz.size else 0.0  # the scaled correction
+        if is_converged(self.sh, ev, opts.tol, opts.bc_tol) and (self.lin.singular or d <= opts.tol):
             return self.converged(z, ev, dz)
         if self.niter >= opts.max_iter:
             return self.out(Status.MAX_ITER, f"{self.niter} iterations", z, ev)
-        return self.hopeless(float(np.max(np.abs(dz) * w)) if dz.size else 0.0)
+        return self.hopeless(d)
 
     def hopeless(self, d):
         """Record the scaled correction ``d`` of the iterate; the early-stop Outcome, else None.
