@@ -108,6 +108,11 @@ def _wnorm(v, w):
     return float(np.sqrt(np.mean((v * w) ** 2))) if v.size else 0.0
 
 
+def _scaled(dz, w):
+    """The scaled correction ``max |dz| w`` (``w = 1 / (1 + |z|)``) of the convergence tests; 0 if empty."""
+    return float(np.max(np.abs(dz) * w)) if dz.size else 0.0
+
+
 def _monotone(theta, lam, nFt, nF, growth):
     """Deuflhard's natural monotonicity test ``theta <= 1 - lam/4`` (guarded against an
     exploding residual ``|F_t| > growth |F|``), or the residual decrease ``|F_t| <= (1 - lam/4) |F|``
@@ -355,7 +360,7 @@ class _Newton:
             return stop
         self.niter += 1
         nF = float(np.linalg.norm(ev.F))
-        if self.fresh and not lin.singular and np.max(np.abs(dz) * w) <= self.opts.xtol:
+        if self.fresh and not lin.singular and _scaled(dz, w) <= self.opts.xtol:
             evt = self.evaluate(z + dz, False, trial=True)  # negligible correction: take it, stop
             if evt.ok:
                 return self.out(Status.CONVERGED, "", z + dz, evt)
@@ -374,7 +379,7 @@ class _Newton:
         """
         opts, lin = self.opts, self.lin
         for _ in range(opts.polish_steps if opts.polish and not lin.singular else 0):
-            if np.max(np.abs(dz) / (1.0 + np.abs(z))) <= opts.polish_above * opts.tol:
+            if _scaled(dz, 1.0 / (1.0 + np.abs(z))) <= opts.polish_above * opts.tol:
                 break
             evp = self.evaluate(z + dz, False, trial=True)
             if not (evp.ok and is_converged(self.sh, evp, opts.tol, opts.bc_tol) and
@@ -392,7 +397,7 @@ class _Newton:
         the estimated error of ``z``, scaled by ``1 + |z|`` (``w`` its inverse), below ``tol``.
         """
         opts, z, ev = self.opts, self.z, self.ev
-        d = float(np.max(np.abs(dz) * w)) if dz.size else 0.0  # the scaled correction
+        d = _scaled(dz, w)
         if is_converged(self.sh, ev, opts.tol, opts.bc_tol) and (self.lin.singular or d <= opts.tol):
             return self.converged(z, ev, dz)
         if self.niter >= opts.max_iter:
@@ -421,10 +426,13 @@ class _Newton:
                          opts.early_slack)
         if need is None:
             return None
-        rate = need[1]
-        return self.out(Status.MAX_ITER, f"stopped early after {self.niter} of max_iter={opts.max_iter} "
-                        f"iterations: converging linearly at rate {rate:.2f}, about {need[0]:.0f} more needed "
-                        f"to reach tol={opts.tol:.1e} from {d:.1e}", self.z, self.ev)
+        return self.stopped_early(f"converging linearly at rate {need[1]:.2f}, about {need[0]:.0f} more "
+                                  f"needed to reach tol={opts.tol:.1e} from {d:.1e}")
+
+    def stopped_early(self, why):
+        """The MAX_ITER Outcome of an early stop at the iterate (``why``: the rate it saw)."""
+        return self.out(Status.MAX_ITER, f"stopped early after {self.niter} of max_iter={self.opts.max_iter} "
+                        f"iterations: {why}", self.z, self.ev)
 
     def split_ill_conditioned(self, segs):
         """Split the segments ``segs`` whose transition matrix grew beyond ``max_growth``."""
@@ -496,7 +504,7 @@ class _Newton:
             # the residual is at the integrator's noise floor
             wt = 1.0 / (1.0 + np.abs(zt))
             if is_converged(self.sh, evt, opts.tol, opts.bc_tol) and not lin.singular and \
-                    np.max(np.abs(dzb) * wt) <= opts.tol:
+                    _scaled(dzb, wt) <= opts.tol:
                 return self.converged(zt, evt, dzb)
             theta = _wnorm(dzb, w) / ndz if ndz > 0 else 0.0
             if _monotone(theta, lam, float(np.linalg.norm(evt.F)), nF, opts.residual_growth):
@@ -593,10 +601,9 @@ class _Newton:
         if self.lin.singular:  # the crawl of a singular system: say that, as node insertion would
             return self.out(Status.SINGULAR, f"reciprocal condition number {self.lin.rcond:.1e}", self.z, self.ev)
         w_ = opts.early_rates
-        return self.out(Status.MAX_ITER, f"stopped early after {self.niter} of max_iter={opts.max_iter} "
-                        f"iterations: trust-region steps reduce the residual norm by a factor {need[1]:.3f} "
-                        f"a step ({self.tr_norms[-1 - w_]:.3e} -> {nF:.3e} in {w_}), about {need[0]:.0f} "
-                        f"more needed", self.z, self.ev)
+        return self.stopped_early(f"trust-region steps reduce the residual norm by a factor {need[1]:.3f} a "
+                                  f"step ({self.tr_norms[-1 - w_]:.3e} -> {nF:.3e} in {w_}), about "
+                                  f"{need[0]:.0f} more needed")
 
     def dogleg(self, z, ev, dz, w, radius):
         """One dogleg trust-region trial on ``|F|^2/2`` in the scaled variables ``z w``.
