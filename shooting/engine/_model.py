@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ._blocks import diagonal_blocks
 
 __all__ = ["UserModel", "BoundaryConditions", "FD_STEP", "FlowDifferences", "UserFunctionError", "fd_jacobian",
            "speculation_pays"]
@@ -70,12 +71,16 @@ class UserModel:
     p_free : sequence of int, optional
         The parameters ``fun`` depends on (default all); the others have zero
         ``df_dp`` (switching points of multi-arc problems).
+    blocks : int, optional
+        ``ode_blocks``: ``fun`` is ``n // blocks`` independent subsystems; its
+        differences perturb one state of every block at once (:func:`fd_jacobian`).
     """
 
-    def __init__(self, fun, fun_jac, n, k, multiarc=False, p_free=None):
+    def __init__(self, fun, fun_jac, n, k, multiarc=False, p_free=None, blocks=None):
         self.fun, self.fun_jac = fun, fun_jac
         self.n, self.k, self.multiarc = n, k, multiarc
         self.p_free = list(range(k)) if p_free is None else list(p_free)
+        self.blocks = blocks  # ode_blocks (:mod:`._blocks`): grouped differences
         self.ncalls = 0  # calls of fun
         self.ncols = 0  # columns evaluated by fun
         self.njac = 0  # calls of fun_jac
@@ -125,19 +130,24 @@ class UserModel:
 
     def f_jac_fd(self, x, y, p, arc):
         """Central-difference ``f``, ``df_dy``, ``df_dp`` (one call for f and df_dy)."""
-        f, dfdy, dfdp = fd_jacobian(self._call, x, y, p, arc, self.p_free)
+        f, dfdy, dfdp = fd_jacobian(self._call, x, y, p, arc, self.p_free, blocks=self.blocks)
         return f, dfdy.transpose(2, 0, 1), dfdp.transpose(2, 0, 1)
 
 
-def fd_jacobian(call, x, y, p, arc, p_free):
+def fd_jacobian(call, x, y, p, arc, p_free, blocks=None):
     """``f`` (n, M), ``df_dy`` (n, n, M), ``df_dp`` (n, k, M) by central differences.
 
     ``call(x, y, p, arc) -> (n, cols)``.  ``f`` and ``df_dy`` come from one call on
     ``(1 + 2 n) M`` columns (step ``eps^(1/3) max(1, |y|)``); each parameter in
     ``p_free`` costs two calls on ``M`` columns (the others get zero columns).
+    ``blocks`` (``ode_blocks``): ``n // blocks`` independent subsystems; the call is on
+    ``(1 + 2 blocks) M`` columns, copy ``j`` moving state ``j`` of every block, and ``df_dy``
+    is zero outside the diagonal blocks.
     """
     n, M = y.shape
     d = FD_STEP * np.maximum(1.0, np.abs(y))  # (n, M)
+    if blocks:
+        return _grouped_fd_jacobian(call, x, y, p, arc, p_free, blocks, d)
     c = 2 * n + 1
     # the columns (n, c, M) live at the start of one buffer with room for two strided views:
     # yb[i, 1 + i, :] (the "+" columns) and yb[i, 1 + n + i, :] (the "-" columns) are rows of
@@ -161,6 +171,33 @@ def fd_jacobian(call, x, y, p, arc, p_free):
     fb = np.asarray(call(xb, yb.reshape(n, -1), p, ab), float).reshape(n, c, M)
     f = fb[:, 0, :]
     dfdy = (fb[:, 1:n + 1, :] - fb[:, n + 1:, :]) / dd[None, :, :]
+    return f, dfdy, _fd_parameters(call, x, y, p, arc, p_free)
+
+
+def _grouped_fd_jacobian(call, x, y, p, arc, p_free, b, d):
+    """:func:`fd_jacobian` of ``n // b`` independent subsystems of ``b`` states (steps ``d`` (n, M))."""
+    n, M = y.shape
+    c = 2 * b + 1
+    i = np.arange(n)
+    j = i % b  # the copy that moves state i
+    yb = np.repeat(y[:, None, :], c, axis=1)  # (n, c, M)
+    yb[i, 1 + j] += d
+    yb[i, 1 + b + j] -= d
+    dd = yb[i, 1 + j] - yb[i, 1 + b + j]  # exactly representable steps, (n, M)
+    xb = np.repeat(np.asarray(x, float)[None, :], c, axis=0).reshape(-1)
+    ab = None if arc is None else np.repeat(np.asarray(arc)[None, :], c, axis=0).reshape(-1)
+    fb = np.asarray(call(xb, yb.reshape(n, -1), p, ab), float).reshape(n, c, M)
+    f = fb[:, 0, :]
+    D = fb[:, 1:b + 1] - fb[:, b + 1:]  # (n, b, M): row a, copy j
+    cols = (i // b)[:, None] * b + np.arange(b)[None, :]  # (n, b): the columns of row a's block
+    dfdy = np.zeros((n, n, M))
+    dfdy[i[:, None], cols] = D / dd[cols]
+    return f, dfdy, _fd_parameters(call, x, y, p, arc, p_free)
+
+
+def _fd_parameters(call, x, y, p, arc, p_free):
+    """Central-difference ``df_dp`` (n, k, M): two calls per parameter in ``p_free``."""
+    n, M = y.shape
     dfdp = np.zeros((n, np.size(p), M))
     for q in p_free:
         dq = FD_STEP * max(1.0, abs(p[q]))
@@ -170,7 +207,7 @@ def fd_jacobian(call, x, y, p, arc, p_free):
         pm[q] -= dq
         dfdp[:, q, :] = (np.asarray(call(x, y, pp, arc), float) - np.asarray(call(x, y, pm, arc), float)) \
             / (pp[q] - pm[q])
-    return f, dfdy, dfdp
+    return dfdp
 
 
 class FlowDifferences:
@@ -197,18 +234,24 @@ class FlowDifferences:
         The parameters of the integration.
     p_free : sequence of int
         The parameters ``fun`` depends on (the others get zero sensitivities).
+    blocks : int, optional
+        ``ode_blocks``: ``n // blocks`` independent subsystems.  Copy ``j`` (of ``2 blocks``)
+        then moves state ``j`` of every block at once, and block ``q`` of its difference is
+        column ``j`` of ``Phi_q`` (the initial sensitivities must be block diagonal).
 
     Attributes
     ----------
     g : int
-        Copies per segment, the state first: ``1 + 2 (n + len(p_free))``.
+        Copies per segment, the state first: ``1 + 2 (n + len(p_free))`` (``1 + 2 (blocks +
+        len(p_free))`` with ``blocks``).
     """
 
-    def __init__(self, model, p, p_free):
+    def __init__(self, model, p, p_free, blocks=None):
         self.model, self.n, self.k = model, model.n, model.k
         self.p = np.asarray(p, float)
         self.p_free = list(p_free)
-        self.ny = 1 + 2 * self.n  # the copies evaluated by the first call of a stage
+        self.b = blocks or self.n  # states moved per group of copies (n: one state per copy)
+        self.ny = 1 + 2 * self.b  # the copies evaluated by the first call of a stage
         self.g = self.ny + 2 * len(self.p_free)
         self.dp = np.array([FD_STEP * max(1.0, abs(self.p[q])) for q in self.p_free])
         self.pp = []  # the parameters of the parameter copies, in layout order (+, - per parameter)
@@ -226,7 +269,7 @@ class FlowDifferences:
         layout :meth:`sensitivities` returns).  Layout of a segment's copies: the state, the
         ``n`` copies ``+ d_j s_j``, the ``n`` copies ``- d_j s_j``, then ``+``, ``-`` per parameter.
         """
-        n, k = self.n, self.k
+        n, k, b = self.n, self.k, self.b
         M = Z0.shape[0]
         y0 = Z0[:, :n]
         S0 = Z0[:, n:].reshape(M, n, n + k)
@@ -234,8 +277,10 @@ class FlowDifferences:
         out = np.empty((M, self.g, n))
         out[:, 0] = y0
         shift = self.dy[:, :, None] * S0[:, :, :n].transpose(0, 2, 1)  # (M, j, n): d_j s_j
-        out[:, 1:n + 1] = y0[:, None, :] + shift
-        out[:, n + 1:2 * n + 1] = y0[:, None, :] - shift
+        if b < n:  # copy j: the sum of d_j s_j over the blocks' state j
+            shift = shift.reshape(M, n // b, b, n).sum(axis=1)
+        out[:, 1:b + 1] = y0[:, None, :] + shift
+        out[:, b + 1:2 * b + 1] = y0[:, None, :] - shift
         for j, q in enumerate(self.p_free):
             out[:, self.ny + 2 * j] = y0 + self.dp[j] * S0[:, :, n + q]
             out[:, self.ny + 2 * j + 1] = y0 - self.dp[j] * S0[:, :, n + q]
@@ -250,11 +295,30 @@ class FlowDifferences:
         out = np.zeros((M, n + n * (n + k)))
         out[:, :n] = zr[:, 0]
         S = out[:, n:].reshape(M, n, n + k)
-        S[:, :, :n] = ((zr[:, 1:n + 1] - zr[:, n + 1:2 * n + 1]) / (2.0 * self.dy[:, :, None])).transpose(0, 2, 1)
+        if self.b < n:
+            diagonal_blocks(S[:, :, :n], self.b)[...] = self._phi_blocks(zr, self.dy)
+        else:
+            S[:, :, :n] = ((zr[:, 1:n + 1] - zr[:, n + 1:2 * n + 1]) / (2.0 * self.dy[:, :, None])).transpose(0, 2, 1)
         for j, q in enumerate(self.p_free):
             c = self.ny + 2 * j
             S[:, :, n + q] = (zr[:, c] - zr[:, c + 1]) / (2.0 * self.dp[j])
         return out
+
+    def _phi_blocks(self, zr, dy):
+        """The blocks ``Phi_q`` (M, nb, b, b) of grouped copies ``zr`` (M, g, n) with steps ``dy`` (M, n)."""
+        n, b = self.n, self.b
+        M = zr.shape[0]
+        D = (zr[:, 1:b + 1] - zr[:, b + 1:2 * b + 1]).reshape(M, b, n // b, b)  # (M, copy j, block q, row)
+        return D.transpose(0, 2, 3, 1) / (2.0 * dy.reshape(M, n // b, 1, b))
+
+    def growth(self, Z, idx):
+        """``||Phi||_inf`` (len(idx),) of the copies ``Z`` (len(idx), g n) of segments ``idx``."""
+        n, b = self.n, self.b
+        zr = Z.reshape(idx.size, -1, n)
+        if b < n:
+            return np.abs(self._phi_blocks(zr, self.dy[idx])).sum(axis=3).max(axis=(1, 2))
+        Phi_t = (zr[:, 1:n + 1] - zr[:, n + 1:2 * n + 1]) / (2.0 * self.dy[idx][:, :, None])
+        return np.abs(Phi_t).sum(axis=1).max(axis=1)  # (Phi_t[:, j, a] = Phi[a, j])
 
     def rhs(self, a, h, arc):
         """``rhs(tau, Z, idx)`` of :func:`~._rk.integrate_lockstep` for all copies, in normalized time.

@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 
-from . import _implicit, _linear, _pins, _rk
+from . import _blocks, _implicit, _linear, _pins, _rk
 from ._integrators import INTEGRATORS, IntegratorChoice, auto_flow
 from ._growth import GROWTH_SAMPLES, equal_growth, predicted_growth
 from ._model import FlowDifferences, UserFunctionError
@@ -202,6 +202,9 @@ class Shooting:
         # (FlowDifferences) instead of the variational equations
         self.flow_differences = False
         self.speculative = False  # state-only evaluations integrate the sensitivities too (see evaluate)
+        # ode_blocks: the ODE is n // blocks independent subsystems of `blocks` states (:mod:`._blocks`):
+        # block-diagonal variational equations, grouped differences, a block-sparse Jacobian
+        self.blocks = None
         self._spec = None  # (z, Evaluation) of the last such evaluation
 
     # -- layout -------------------------------------------------------------
@@ -223,6 +226,7 @@ class Shooting:
         new.pin_boundary = self.pin_boundary
         new.flow_differences = self.flow_differences
         new.speculative = self.speculative
+        new.blocks = self.blocks
         if self.pins is not None and geom.m == self.m:
             new.pins = self.pins
         elif self.pins is not None:  # the columns of y(b) move with the number of nodes
@@ -249,6 +253,8 @@ class Shooting:
                 ai, hi, hci, arci = sub(idx)
                 return model.f(ai + tau * hi, Z[:, :n].T, p, arci).T * hci
             return rhs
+        if self.blocks:
+            return self._block_rhs(sub, p)
         c = n + self.k
 
         def rhs(tau, Z, idx):
@@ -261,6 +267,27 @@ class Shooting:
             out = np.empty_like(Z)
             np.multiply(f.T, hci, out=out[:, :n])
             np.multiply(dS.reshape(Mi, n * c), hci, out=out[:, n:])
+            return out
+        return rhs
+
+    def _block_rhs(self, sub, p):
+        """The variational right-hand side in the block form of :mod:`._blocks`:
+        ``dPhi_q = (f_y)_qq Phi_q`` for the ``nb`` diagonal blocks, ``dG = blockdiag(f_y) G + f_p``."""
+        n, k, b, model = self.n, self.k, self.blocks, self.model
+        nb, nbb = n // b, n * b
+
+        def rhs(tau, Z, idx):
+            ai, hi, hci, arci = sub(idx)
+            Mi = idx.size
+            f, J, Jp = model.f_jac(ai + tau * hi, Z[:, :n].T, p, arci)
+            Jb = np.ascontiguousarray(_blocks.diagonal_blocks(J, b))  # (Mi, nb, b, b)
+            out = np.empty_like(Z)
+            np.multiply(f.T, hci, out=out[:, :n])
+            dPhi = Jb @ Z[:, n:n + nbb].reshape(Mi, nb, b, b)
+            np.multiply(dPhi.reshape(Mi, nbb), hci, out=out[:, n:n + nbb])
+            if k:
+                dG = (Jb @ Z[:, n + nbb:].reshape(Mi, nb, b, k)).reshape(Mi, n, k) + Jp
+                np.multiply(dG.reshape(Mi, n * k), hci, out=out[:, n + nbb:])
             return out
         return rhs
 
@@ -317,23 +344,27 @@ class Shooting:
         of :class:`~._model.FlowDifferences`, returned in the same layout."""
         if self.flow_differences:
             options["lazy_fsal"] = True  # the end stage only when the dense output asks for it
-        n, c = self.n, self.n + self.k
+        n, k, c = self.n, self.k, self.n + self.k
         limit = self.growth_limit if sens else None
+        b = self.blocks if sens else None
         if not (sens and self.flow_differences):
+            if b:
+                Z0 = _blocks.from_standard(Z0, n, k, b)
             if limit is not None:
                 def measure(Z, idx):  # ||Phi||_inf of the variational columns
+                    if b:
+                        return _blocks.growth_measure(Z, n, b)
                     return np.abs(Z[:, n:].reshape(idx.size, n, c)[:, :, :n]).sum(axis=2).max(axis=1)
                 options["growth"] = (measure, limit)
-            return _rk.integrate_lockstep(self._rhs(x0, h, p, arc, sens), Z0, self.n, rtol=self.rtol,
-                                          atol=self.atol, first_step=warm, max_steps=max_steps, **options)
-        fd = FlowDifferences(self.model, p, self.model.p_free)
+            res = _rk.integrate_lockstep(self._rhs(x0, h, p, arc, sens), Z0, self.n, rtol=self.rtol,
+                                         atol=self.atol, first_step=warm, max_steps=max_steps, **options)
+            if b:
+                res.z = _blocks.expanded(res.z, n, k, b)
+            return res
+        fd = FlowDifferences(self.model, p, self.model.p_free, blocks=self.blocks)
         Zfd = fd.start(Z0)
         if limit is not None:
-            def measure(Z, idx):  # ||Phi||_inf of the central differences of the copies
-                zr = Z.reshape(idx.size, -1, n)
-                Phi_t = (zr[:, 1:n + 1] - zr[:, n + 1:2 * n + 1]) / (2.0 * fd.dy[idx][:, :, None])
-                return np.abs(Phi_t).sum(axis=1).max(axis=1)  # (Phi_t[:, j, a] = Phi[a, j])
-            options["growth"] = (measure, limit)
+            options["growth"] = (fd.growth, limit)
         res = _rk.integrate_lockstep(fd.rhs(x0, h, arc), Zfd, self.n, rtol=self.rtol, atol=self.atol,
                                      first_step=warm, max_steps=max_steps, **options)
         res.z = fd.sensitivities(res.z)
@@ -462,6 +493,9 @@ class Shooting:
         n, k, m = self.n, self.k, self.m
         M = m - 1
         i, a, b = np.meshgrid(np.arange(M), np.arange(n), np.arange(n), indexing="ij")
+        if self.blocks:  # only the diagonal blocks of every Phi_i (the order of _assemble's Phi[:, mask])
+            mask = np.broadcast_to(_blocks.block_mask(n, self.blocks), i.shape)
+            i, a, b = i[mask], a[mask], b[mask]
         r_phi, c_phi = (i * n + a).ravel(), (i * n + b).ravel()
         i2, a2 = np.meshgrid(np.arange(M), np.arange(n), indexing="ij")
         r_id, c_id = (i2 * n + a2).ravel(), ((i2 + 1) * n + a2).ravel()
@@ -493,7 +527,8 @@ class Shooting:
         if N <= _linear.DENSE_MAX:  # factored dense: assembled dense, no sparse pattern
             return self._assemble_dense(Phi, G, dya, dyb, dys, dp)
         bc_blocks = [dya, dyb] + [dys[:, :, j] for j in range(self.geom.n_switch)] + [dp]
-        data = np.concatenate([Phi.ravel(), np.full((m - 1) * n, -1.0), G.ravel(),
+        phi = Phi[:, _blocks.block_mask(n, self.blocks)] if self.blocks else Phi
+        data = np.concatenate([phi.ravel(), np.full((m - 1) * n, -1.0), G.ravel(),
                                np.concatenate(bc_blocks, axis=1).ravel()])
         order, slot, nnz, indices, indptr = self._pattern()
         vals = np.bincount(slot, weights=data[order], minlength=nnz)

@@ -10,11 +10,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ._blocks import block_mask, off_block_size
 from ._model import UserFunctionError, check_fun_output
 from ._integrators import INTEGRATORS
 
 __all__ = ["Settings", "check_inputs", "check_options", "check_switches", "check_first_calls",
-           "check_state_names", "positive"]
+           "check_state_names", "check_block_structure", "positive"]
 
 
 def positive(name, v):
@@ -245,3 +246,26 @@ def _check_bc_jac(bcs, y, p, ys, n, k):
     if dya.shape != (n + k, n) or dyb.shape != (n + k, n) or dp.shape != (n + k, k):
         raise InputError("bc_jac", f"returned shapes {dya.shape}, {dyb.shape}, {dp.shape}",
                          f"({n + k}, {n}), ({n + k}, {n}), ({n + k}, {k})")
+
+
+def check_block_structure(model, geom, y, p, b):
+    """``ode_blocks = b``: ``df_dy`` at the guess nodes vanishes outside the diagonal blocks.
+
+    Analytic ``fun_jac``, or the ungrouped central differences of ``fun`` (which are exactly
+    zero where a state does not enter a right-hand side); a failing call is left to the solve.
+    """
+    x = geom.x(p)
+    try:
+        with np.errstate(all="ignore"):
+            if model.fun_jac is not None:
+                _, J, _ = model.f_jac(x, y, p, geom.node_arc)
+            else:
+                _, J, _ = model.f_jac_fd(x, y, p, geom.node_arc)
+    except UserFunctionError:
+        return
+    off = off_block_size(J, b)
+    scale = float(np.max(np.abs(J[:, block_mask(J.shape[1], b)]), initial=0.0))
+    if not off <= 1e-14 * max(1.0, scale):
+        raise InputError("ode_blocks", f"df_dy at the guess couples the blocks of {b} states "
+                         f"(|df_dy| up to {off:.3g} outside them)",
+                         "a block size whose subsystems are independent, or None")

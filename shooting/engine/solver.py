@@ -25,7 +25,9 @@ from ._shooting import Shooting
 from ._wrappers import (ComplexSolution, RealPairs, SingularTerm, is_complex_problem, real_block,
                         singular_term)
 from ._switching import initial_geometry, switch_limiter
-from ._validation import check_first_calls, check_inputs, check_options, check_state_names, check_switches
+from ._blocks import check_blocks
+from ._validation import (check_block_structure, check_first_calls, check_inputs, check_options, check_state_names,
+                          check_switches)
 from .sinks import as_sink
 from ..errors import InputError
 
@@ -37,7 +39,7 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
               max_steps=10000, switches=None, refine=True, max_growth=1e4, steps_per_segment=None,
               reuse_jacobian=True, root_options=None, fallback=True, early_stop=True,
               sinks=None, telemetry=None, trajectory=False, state_names=None, x_name="x", name=None,
-              problem_info=None, model=None, integrator="auto"):
+              problem_info=None, model=None, integrator="auto", ode_blocks=None):
     """Solve a two-point boundary-value problem by multiple shooting.
 
     Finds ``y(x)`` and parameters ``p`` with ``dy/dx = f(x, y, p)`` on
@@ -126,6 +128,17 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
         of the flow, cheaper per stage than the variational equations with a
         finite-difference ``f_y``: docs/engine.md, "Lockstep integration").
         ``result.integrator`` and ``result.implicit_segments`` say what ran.
+    ode_blocks : int, optional
+        The ODE is ``n // ode_blocks`` independent subsystems of ``ode_blocks``
+        consecutive states each (``df_i/dy_j = 0`` unless ``i // ode_blocks ==
+        j // ode_blocks``; the parameters may be shared), e.g. the stacked arcs of
+        a multi-phase problem on a common normalized grid.  The variational
+        equations then carry the diagonal blocks only (``n ode_blocks`` entries
+        per segment instead of ``n^2``), finite differences perturb one state of
+        every block at once (``2 ode_blocks`` copies instead of ``2 n``), and the
+        sparse shooting Jacobian stores the blocks alone (docs/engine.md,
+        "Decoupled subsystems").  Checked at the guess: a ``df_dy`` with entries
+        outside the blocks is an InputError.  Not with ``S``.
     switches : sequence of int, optional
         Multi-arc problems: the indices into ``p`` of the interior switching
         points (strictly increasing inside ``(x[0], x[-1])``).  The interval is
@@ -205,7 +218,11 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
         reuse_jacobian=reuse_jacobian, root_options=root_options, fallback_methods=fallback_methods,
         newton_tol=newton_tol, integrator=integrator, early_stop=early_stop)
     check_state_names(tel.state_names, y.shape[0])
-    sh, y, p = _shooting_system(fun, bc, fun_jac, bc_jac, x, y, p, switches, settings)
+    blocks = check_blocks(ode_blocks, y.shape[0])
+    if blocks and (S is not None or prob.pairs is not None):
+        raise InputError("ode_blocks", "cannot be combined with the singular term S or complex values",
+                         "None for such problems")
+    sh, y, p = _shooting_system(fun, bc, fun_jac, bc_jac, x, y, p, switches, settings, blocks)
     sh.start_projection = prob.projection
     sink = as_sink(tel.sinks)
     sink.start(start_info(tel, fun, sh.n, sh.k, sh.geom, sh.geom.n_switch, x,
@@ -288,7 +305,7 @@ def _complex_result(res, prob):
     return res
 
 
-def _shooting_system(fun, bc, fun_jac, bc_jac, x, y, p, switches, settings):
+def _shooting_system(fun, bc, fun_jac, bc_jac, x, y, p, switches, settings, blocks=None):
     """The :class:`Shooting` system of the problem on the given nodes (switching points made nodes).
 
     Returns ``(sh, y, p)`` with ``y`` (n, m') the guess on its nodes, ``p`` (k,).
@@ -302,8 +319,12 @@ def _shooting_system(fun, bc, fun_jac, bc_jac, x, y, p, switches, settings):
     umodel = UserModel(fun, fun_jac, n, k, multiarc=switches is not None, p_free=p_free)
     bcs = BoundaryConditions(bc, bc_jac, n, k, n_switch=ns if switches is not None else None)
     check_first_calls(umodel, bcs, geom, y, p, n, k, ns)
+    if blocks:
+        check_block_structure(umodel, geom, y, p, blocks)
+        umodel.blocks = blocks
     sh = Shooting(umodel, bcs, geom, n, k, settings.rtol, settings.atol, max_steps=settings.max_steps,
                   integrator=settings.integrator)
+    sh.blocks = blocks
     sh.pin_boundary = settings.rms_tol is not None
     if settings.integrator == "auto" and fun_jac is None:  # docs/engine.md, "Where the time goes"
         sh.flow_differences = True

@@ -28,6 +28,9 @@ __all__ = ["engine_solve_chain", "integrate_chain", "chain_report", "resample_ch
 
 #: independent-integration residual of every boundary condition below which a chain counts as solved
 CHAIN_TOL = 1e-9
+#: the engine's ``ode_blocks`` of a chain: every arc's copy of the NY augmented states is its own
+#: subsystem (block-diagonal variational equations and Jacobian); None: dense (side-by-side benchmarks)
+CHAIN_BLOCKS = NY
 
 
 def engine_solve_chain(prob: ChainProblem, x, y, p, tol: float = 1e-10, max_iter: int = 40, sinks=None,
@@ -38,7 +41,7 @@ def engine_solve_chain(prob: ChainProblem, x, y, p, tol: float = 1e-10, max_iter
                     problem={"case": name, "throttle_arcs": list(prob.throttles), "periods": prob.K,
                              "relax": prob.relax}, model=prob.ocp.cfg.as_dict())
     return solve_bvp(prob.fun, prob.bc, x, y, p, fun_jac=prob.fun_jac(), bc_jac=prob.bc_jac, tol=tol, bc_tol=tol,
-                     max_iter=max_iter, telemetry=tel, **ENGINE_OPTIONS)
+                     max_iter=max_iter, telemetry=tel, ode_blocks=CHAIN_BLOCKS, **ENGINE_OPTIONS)
 
 
 def resample_chain(res, nodes: int = 9):
