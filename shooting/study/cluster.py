@@ -11,12 +11,16 @@ futures of earlier submissions: a task runs once its inputs are done), ``as_comp
 * ``workers == 1``: :class:`SerialClient`, the same interface evaluated in this process, in
   submission order (no Dask needed; profiles and cheap tests).
 
+Both record when each task ran: ``timeline()`` lists ``{"key", "worker", "start", "stop"}``
+(seconds since the epoch; on Dask from the scheduler's task stream), the profile of a pipeline.
+
 Nothing here is cruise-specific.
 """
 from __future__ import annotations
 
 import logging
 import os
+import time
 from contextlib import contextmanager
 
 __all__ = ["open_client", "SerialClient", "Done", "default_workers"]
@@ -55,14 +59,24 @@ class SerialClient:
     scheduler = "serial (this process)"
     workers = 1
 
+    def __init__(self):
+        self._timeline = []
+
     def submit(self, fn, *args, key=None, priority=0, **kw):
         """``fn(*args, **kw)`` now; ``priority`` is Dask's and means nothing here (submission order)."""
         args = [a.result() if isinstance(a, Done) else a for a in args]
         kw = {k: (v.result() if isinstance(v, Done) else v) for k, v in kw.items()}
+        t0 = time.time()
         try:
             return Done(key, fn(*args, **kw))
         except Exception as exc:  # raised again by result(), as a Dask future does
             return Done(key, error=exc)
+        finally:
+            self._timeline.append(dict(key=key, worker="this process", start=t0, stop=time.time()))
+
+    def timeline(self) -> list:
+        """When each task ran: ``[{"key", "worker", "start", "stop"}]`` in submission order."""
+        return list(self._timeline)
 
     @staticmethod
     def as_completed(futures):
@@ -74,9 +88,31 @@ class _DaskClient:
 
     def __init__(self, client, description: str, workers: int):
         self.client, self.scheduler, self.workers = client, description, workers
+        self._since = time.time()
+        try:
+            client.get_task_stream()  # primes the scheduler's task-stream plugin
+        except Exception:  # noqa: BLE001 - a scheduler without it: no timeline, the tasks still run
+            self._since = None
 
     def submit(self, fn, *args, key=None, priority=0, **kw):
         return self.client.submit(fn, *args, key=key, pure=False, priority=priority, **kw)
+
+    def timeline(self) -> list:
+        """When each task ran, from the scheduler's task stream: ``[{"key", "worker", "start",
+        "stop"}]`` sorted by start (empty when the scheduler keeps no task stream)."""
+        if self._since is None:
+            return []
+        try:
+            data = self.client.get_task_stream(start=self._since)
+        except Exception:  # noqa: BLE001
+            return []
+        rows = []
+        for rec in data:
+            for ss in rec.get("startstops", ()):
+                if ss.get("action") == "compute":
+                    rows.append(dict(key=str(rec.get("key")), worker=str(rec.get("worker")),
+                                     start=float(ss["start"]), stop=float(ss["stop"])))
+        return sorted(rows, key=lambda r: r["start"])
 
     @staticmethod
     def as_completed(futures):

@@ -25,7 +25,7 @@ from .cluster import open_client
 from .output import dumps, format_table
 
 __all__ = ["run_exact", "PRIORITY", "solve_all", "solve_extras", "format_report", "format_extras", "format_result",
-           "write_outputs"]
+           "format_timeline", "task_timeline", "write_outputs"]
 
 
 def _fmt(v, f="{:.7f}"):
@@ -210,14 +210,15 @@ def _submit(client, kind, fn, *args, key):
 
 
 def run_exact(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, progress=None, cases=None,
-              extras=True, jobs=None, scheduler=None) -> tuple:
+              extras=True, jobs=None, scheduler=None, timeline=None) -> tuple:
     """Every exact case of ``cases`` (default all), finished, and (``extras``) for every periodic
     case the relaxed discovery from its seed and the free-r_f variant, as one task graph
     (:func:`~.cluster.open_client`: ``jobs`` worker processes, default one per core, 1 in this
     process; or the Dask ``scheduler`` at that address).  JSON and figures under ``out_dir/exact``.
 
     Returns ``(results, extras)``: ``{case: CruiseResult}`` and ``{"relaxed": {...},
-    "free_range": {...}}`` (empty without ``extras``).
+    "free_range": {...}}`` (empty without ``extras``).  ``timeline``: a list, filled with when
+    each task ran (:func:`task_timeline`).
     """
     cfg = DEFAULT if cfg is None else cfg
     cases = list(cases or CASES)
@@ -244,6 +245,8 @@ def run_exact(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, p
                                                    log_context, prog, key=f"free-range-{name}")
         results = {name: fin[name].result() for name in cases}
         found = {kind: {name: f.result() for name, f in d.items()} for kind, d in more.items()}
+        if timeline is not None:
+            timeline.extend(task_timeline(client.timeline()))
     found["free_range"] = {k: v for k, v in found["free_range"].items() if results[k].get("success")}
     exact_dir = os.path.join(out_dir, "exact")
     for res in results.values():
@@ -328,6 +331,36 @@ def format_extras(extras: dict, results: dict) -> str:
              "continuation in r_f from the fixed-r_f solution (`shooting solve --free-range`).\n\n"
              + "\n".join(rows) + "\n")
     return text
+
+
+def task_timeline(records: list) -> list:
+    """The tasks of a graph as ``{"key", "worker", "start_s", "seconds"}`` sorted by start, with
+    ``start_s`` counted from the first task's start and ``worker`` numbered 0, 1, ... in order of
+    first use (``records``: a client's ``timeline()``, :mod:`.cluster`)."""
+    if not records:
+        return []
+    t0 = min(r["start"] for r in records)
+    workers = {}
+    out = []
+    for r in sorted(records, key=lambda r: r["start"]):
+        w = workers.setdefault(r["worker"], len(workers))
+        out.append(dict(key=r["key"], worker=w, start_s=r["start"] - t0, seconds=r["stop"] - r["start"]))
+    return out
+
+
+def format_timeline(rows: list) -> str:
+    """Markdown: the task timeline of the exact stage (:func:`task_timeline`), with the graph's wall
+    time, the tasks' summed time and the average number of busy workers."""
+    if not rows:
+        return ""
+    wall = max(r["start_s"] + r["seconds"] for r in rows)
+    busy = sum(r["seconds"] for r in rows)
+    n = len({r["worker"] for r in rows})
+    lines = ["| task | worker | start, s | seconds |", "|---|---|---|---|"]
+    lines += [f"| {r['key']} | {r['worker']} | {r['start_s']:.1f} | {r['seconds']:.1f} |" for r in rows]
+    return ("### Task timeline\n\nWhen each task of the stage's graph ran (wall clock, from the first task's "
+            f"start): {wall:.0f} s for the graph, {busy:.0f} s of tasks on {n} worker(s), {busy / wall:.2f} "
+            "workers busy on average.\n\n" + "\n".join(lines) + "\n")
 
 
 def _smooth_comparison(d) -> str:

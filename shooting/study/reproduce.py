@@ -80,13 +80,15 @@ def stage_exact(out_dir, cfg, progress):
 
     logs = lambda name: _log_context(out_dir, name)  # noqa: E731
     # one task graph on one worker process per core (EXACT_JOBS): the independent solves in parallel
+    timeline = []
     res, extras = sv.run_exact(cfg=cfg, out_dir=out_dir, log_context=logs, progress=progress, cases=EXACT_CASES,
-                               jobs=EXACT_JOBS)
-    md = sv.format_report(res) + "\n\n" + sv.format_extras(extras, res)
+                               jobs=EXACT_JOBS, timeline=timeline)
+    md = sv.format_report(res) + "\n\n" + sv.format_extras(extras, res) + "\n" + sv.format_timeline(timeline)
     summary = {name: r.summary() for name, r in res.items()}
     for kind, d in extras.items():
         for name, r in d.items():
             summary[f"{name} ({kind})"] = r.summary()
+    summary["task timeline"] = timeline
     return md, summary
 
 
