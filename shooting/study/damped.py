@@ -27,7 +27,7 @@ from ..problems.cruise.damped import (chain_problem, damped_setup, end_state, ne
 from ..problems.cruise.damped_result import DAMPED_MESSAGES, DampedStatus
 from ..problems.cruise.glide import solve_glide
 
-__all__ = ["solve_damped_from_args", "solve_drawdown", "solve_chain", "steady_energy_J_kg"]
+__all__ = ["solve_damped_from_args", "solve_drawdown", "solve_chain", "solve_chain_from_restart", "steady_energy_J_kg"]
 
 
 def _savings(out: dict, s, prob_ocp) -> None:
@@ -242,6 +242,40 @@ def solve_chain(periods: int, phi: float | None = None, range_m: float | None = 
     if coupling is not None:
         out["coupling"] = coupling
     _savings(out, s, chain_problem(s, periods, targets[-1], range_m=range_m).ocp)
+    if baselines:
+        add_baselines(out, s, prob, _restart_guess(out), sinks=sinks, log=log)
+    else:
+        out["baselines"] = _baselines_not_computed()
+    out["solve_time_s"] = time.perf_counter() - t0
+    return out
+
+
+def solve_chain_from_restart(restart: dict, cfg: ModelConfig | None = None, setup=None, sinks=None, log=None,
+                             baselines: bool = True):
+    """A stored chain (``restart``: ``periods``, ``drawdown``, ``x``, ``y``, ``p``, ``throttles``,
+    ``period_of_arc``, the format ``runs/bench_chains.py --save-restart`` writes) solved again in its
+    arc structure (no restructuring) and, with ``baselines``, its glide-then-steady and
+    unconstrained baselines (:func:`add_baselines`): the table of a long chain without its
+    coupling homotopy.  Returns a :class:`DampedResult` as :func:`solve_chain`."""
+    t0 = time.perf_counter()
+    s = setup or damped_setup(cfg)
+    try:
+        K = int(restart["periods"])
+        phi = float(restart.get("drawdown", 0.0))
+        thr = [float(v) for v in restart["throttles"]]
+        per = [int(v) for v in restart["period_of_arc"]]
+        guess = tuple(np.asarray(restart[k], float) for k in ("x", "y", "p"))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError("restart", f"not a stored chain ({type(exc).__name__}: {exc})",
+                         "periods, drawdown, x, y, p, throttles, period_of_arc") from None
+    check_range("periods", K, 1, None)
+    check_range("drawdown", phi, 0.0, 1.0)
+    per_period = [tuple(t for t, k in zip(thr, per) if k == kk) for kk in range(K)]
+    prob = chain_problem(s, K, s.e0_J_kg - phi * s.delta_e_glide_J_kg, per_period=per_period)
+    prob, res, rep, steps = solve_chain_problem(s, prob, guess=guess, sinks=sinks, name=f"damped-P5 chain K={K}",
+                                                log=log, max_restructure=0)
+    out = new_result(drawdown=phi, **result_fields(s, prob, res, rep, steps))
+    _savings(out, s, prob.ocp)
     if baselines:
         add_baselines(out, s, prob, _restart_guess(out), sinks=sinks, log=log)
     else:

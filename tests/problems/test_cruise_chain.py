@@ -196,3 +196,18 @@ def test_coupling_secant_seed_is_closer(setup):
     assert sec["seed_defect_rms"] < 0.6 * plain["seed_defect_rms"]
     assert sec["niter"] <= plain["niter"]
     np.testing.assert_allclose(cp["result"].p, r.p, rtol=0, atol=1e-8)
+
+
+def test_a_stored_chain_solved_again_from_its_restart(setup):
+    """``solve_chain_from_restart``: the stored K = 2 chain in its own arcs, the same fuel, the
+    DampedResult keys of ``shooting solve --periods``; a file that is no chain is an InputError."""
+    from shooting.errors import InputError
+    from shooting.study.damped import solve_chain_from_restart
+
+    rs, _ = _load("chain_K2_phi0_restart.json")
+    out = solve_chain_from_restart(rs, setup=setup, baselines=False)
+    assert out["success"] and out["periods"] == 2 and int(out["status"]) == DampedStatus.OPTIMAL
+    assert out["fuel_kg"] == pytest.approx(rs["fuel_kg"], rel=1e-9)
+    assert out["savings_pct"]["steady"] is not None and out["baselines"]["unconstrained"]["status"] == "not_computed"
+    with pytest.raises(InputError, match="restart"):
+        solve_chain_from_restart({"periods": 2}, setup=setup)
