@@ -77,7 +77,13 @@ def solve_drawdown(phi: float, cfg: ModelConfig | None = None, gamma: str = "fre
     prob, res, rep, steps = solve_chain_problem(s, prob, guess=guess, sinks=sinks, name=f"damped-P5 phi={phi:g}",
                                                 log=log)
     out = new_result(**base, **{k: v for k, v in result_fields(s, prob, res, rep, steps).items() if k not in base})
-    _savings(out, s, prob.ocp)
+    return _finished(out, s, prob, prob.ocp, baselines, t0, sinks, log)
+
+
+def _finished(out, s, prob, steady_ocp, baselines: bool, t0: float, sinks=None, log=None):
+    """``out`` with steady cruise at its mean Mach (in ``steady_ocp``'s model), the baselines of the
+    converged problem ``prob`` (only if ``baselines``) and ``solve_time_s`` counted from ``t0``."""
+    _savings(out, s, steady_ocp)
     if baselines:
         add_baselines(out, s, prob, _restart_guess(out), sinks=sinks, log=log)
     else:
@@ -241,13 +247,8 @@ def solve_chain(periods: int, phi: float | None = None, range_m: float | None = 
         targets.append(target)
     if coupling is not None:
         out["coupling"] = coupling
-    _savings(out, s, chain_problem(s, periods, targets[-1], range_m=range_m).ocp)
-    if baselines:
-        add_baselines(out, s, prob, _restart_guess(out), sinks=sinks, log=log)
-    else:
-        out["baselines"] = _baselines_not_computed()
-    out["solve_time_s"] = time.perf_counter() - t0
-    return out
+    return _finished(out, s, prob, chain_problem(s, periods, targets[-1], range_m=range_m).ocp, baselines, t0,
+                     sinks, log)
 
 
 def solve_chain_from_restart(restart: dict, cfg: ModelConfig | None = None, setup=None, sinks=None, log=None,
@@ -275,13 +276,7 @@ def solve_chain_from_restart(restart: dict, cfg: ModelConfig | None = None, setu
     prob, res, rep, steps = solve_chain_problem(s, prob, guess=guess, sinks=sinks, name=f"damped-P5 chain K={K}",
                                                 log=log, max_restructure=0)
     out = new_result(drawdown=phi, **result_fields(s, prob, res, rep, steps))
-    _savings(out, s, prob.ocp)
-    if baselines:
-        add_baselines(out, s, prob, _restart_guess(out), sinks=sinks, log=log)
-    else:
-        out["baselines"] = _baselines_not_computed()
-    out["solve_time_s"] = time.perf_counter() - t0
-    return out
+    return _finished(out, s, prob, prob.ocp, baselines, t0, sinks, log)
 
 
 def solve_damped_from_args(args, cfg, sinks=None, log=None):
