@@ -31,6 +31,12 @@ ALPHA_MIN_DEG = -4.9  #: the thrust fit (Eq. 35) needs alpha > -5 deg
 ALPHA_MAX_DEG = 40.0
 
 
+#: the last call of :func:`air`: ``(cfg, check, h (a copy), (rho, a, da_dh))`` or None
+_AIR_LAST = [None]
+#: reuse the last call's arrays in :func:`air` (False: evaluate every call; side-by-side benchmarks)
+AIR_CACHE = True
+
+
 def air(h_m, cfg: ModelConfig = DEFAULT, check: bool = True):
     """Density, speed of sound and its altitude derivative used by the flight model.
 
@@ -38,7 +44,30 @@ def air(h_m, cfg: ModelConfig = DEFAULT, check: bool = True):
     -------
     rho_kg_m3, a_m_s, da_dh_1_s : ndarray
         With ``cfg.speed_of_sound == "constant"`` a is ``cfg.a_const_m_s`` and da/dh = 0.
+        Read-only: a call with the same ``cfg`` object and altitudes (equal values, shape and
+        dtype, e.g. complex steps in the other states) as the call before returns that call's
+        arrays (after the altitude check, if this call asks for it and that one did not).  The optimal-control right-hand sides ask for the same altitudes about
+        every other call (the angle-of-attack solve, then the terms at that angle), on ~12 points
+        a call, where each evaluation of the atmosphere's series is some 50 array operations.
     """
+    h = np.asarray(h_m)
+    last = _AIR_LAST[0]
+    if (AIR_CACHE and last is not None and last[0] is cfg and last[2].shape == h.shape
+            and last[2].dtype == h.dtype and np.array_equal(last[2], h)):
+        if check and not last[1]:  # the same altitudes, not checked yet
+            _atm._check_altitude(h)
+            _AIR_LAST[0] = (cfg, True) + last[2:]
+        return last[3]
+    out = _air(h, cfg, check)
+    for v in out:
+        if isinstance(v, np.ndarray):
+            v.flags.writeable = False
+    _AIR_LAST[0] = (cfg, check, h.copy(), out)
+    return out
+
+
+def _air(h_m, cfg: ModelConfig, check: bool):
+    """:func:`air` evaluated."""
     if cfg.atmosphere == "smooth":
         T, p, rho, a, dT_dh = _smooth.atmosphere(h_m, cfg.geopotential, check=check)
     else:
