@@ -508,6 +508,9 @@ def _result_of(out, record, model):
         z = ev.z  # the evaluated iterate (boundary values pinned, see Shooting.pinned)
     Y, p = sh.unpack(z)
     x = sh.geom.x(p)
+    if sh.start_projection is not None:  # the trajectory starts from B y_0 (S y(a) = 0), as sol(a) does
+        Y = Y.copy()
+        Y[:, 0] = sh.start_projection @ Y[:, 0]
     try:
         with np.errstate(all="ignore"):
             yp = model.f(x, Y, p, sh.geom.node_arc)

@@ -350,3 +350,18 @@ def test_van_der_pol_multipliers():
     assert res.success
     mu = res.floquet_multipliers
     assert abs(mu[0] - 1) < 1e-6 and np.all(np.abs(mu[1:]) < 1)
+
+
+def test_singular_term_result_starts_on_the_regular_subspace():
+    """With ``S`` the trajectory starts from B y_0 (S y(a) = 0): ``y[:, 0]``, ``sol(a)`` and
+    ``yp[:, 0]`` say so even where the boundary conditions leave the S-component of y(a) free
+    (y'' + (2/x) y' + y = 0, y(0) = 1, y(pi) = 0: the solution sin(x)/x; the guess has y'(0) != 0)."""
+    S = np.array([[0.0, 0.0], [0.0, -2.0]])
+    x = np.linspace(0.0, np.pi, 8)
+    y = np.vstack([1 - x / np.pi, -np.ones_like(x) / np.pi])
+    res = solve_bvp(lambda x, y: np.vstack([y[1], -y[0]]), lambda ya, yb: np.array([ya[0] - 1.0, yb[0]]),
+                    x, y, S=S)
+    assert res.status == 0
+    np.testing.assert_allclose(S @ res.y[:, 0], 0.0, atol=1e-14)
+    np.testing.assert_allclose(res.y[:, 0], res.sol(0.0), atol=1e-14)
+    np.testing.assert_allclose(res.yp[:, 0], [0.0, -1.0 / 3.0], atol=1e-6)  # y''(0) = -1/3 for sin(x)/x
