@@ -15,17 +15,18 @@ def _sleep(t, *deps):
 def test_serial_and_dask_timelines_follow_the_dependencies():
     for workers in (1, 2):
         with open_client(None, workers) as client:
-            a = client.submit(_sleep, 0.3, key="a")
+            a = client.submit(_sleep, 1.0, key="a")
             b = client.submit(_sleep, 0.1, a, key="b")  # waits for a
-            c = client.submit(_sleep, 0.3, key="c")
-            assert (a.result(), b.result(), c.result()) == (0.3, 0.1, 0.3)
+            c = client.submit(_sleep, 1.0, key="c")
+            assert (a.result(), b.result(), c.result()) == (1.0, 0.1, 1.0)
             rows = {r["key"]: r for r in exact.task_timeline(client.timeline())}
         assert set(rows) == {"a", "b", "c"}
-        assert rows["b"]["start_s"] >= rows["a"]["start_s"] + rows["a"]["seconds"] - 1e-3
+        assert rows["b"]["start_s"] >= rows["a"]["start_s"] + rows["a"]["seconds"] - 0.05  # (workers stamp their own times)
         assert all(r["seconds"] >= 0.09 for r in rows.values())
-        if workers == 2:  # a and c independent: on two workers at once
+        if workers == 2:  # a and c independent: on two workers, overlapping
             assert rows["a"]["worker"] != rows["c"]["worker"]
-            assert abs(rows["a"]["start_s"] - rows["c"]["start_s"]) < 0.25
+            first, second = sorted((rows["a"], rows["c"]), key=lambda r: r["start_s"])
+            assert second["start_s"] < first["start_s"] + first["seconds"]
         else:
             assert {r["worker"] for r in rows.values()} == {0}
 
