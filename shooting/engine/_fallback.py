@@ -11,13 +11,15 @@ import numpy as np
 
 from ..errors import InputError
 from . import _newton
-from ._outcome import Outcome
+from ._growth import GROWTH_NODES_DETAIL
+from ._outcome import Outcome, failure_status
 from ._result import STATUS_NAMES, Status
 from ._root import root_solve
 from ._switching import arcs_ordered
 
 __all__ = ["FALLBACK_STATUSES", "FALLBACK_REFINE", "FALLBACK_RTOL", "FALLBACK_MAX_UNKNOWNS",
-           "fallback_applies", "fallback_methods", "should_fall_back", "uniform_reseed", "fallback_solve"]
+           "FALLBACK_FAILURES", "fallback_applies", "fallback_methods", "should_fall_back", "growth_bound",
+           "uniform_reseed", "fallback_solve"]
 
 #: statuses of the default method after which the fallback runs (the integration failures
 #: INTEGRATION_FAILED and NONFINITE only after iterating: ``AFTER_ITERATING``)
@@ -30,6 +32,10 @@ AFTER_ITERATING = (Status.INTEGRATION_FAILED, Status.NONFINITE)
 FALLBACK_REFINE = 6
 FALLBACK_RTOL = 1e-6
 FALLBACK_MAX_UNKNOWNS = 600
+#: hopeless evaluations in a row (integration failures, non-finite residuals or residual norms) that
+#: end a root method of the fallback: its steps then land where the flow cannot be integrated, and
+#: each such evaluation may cost a whole integration up to ``max_steps``
+FALLBACK_FAILURES = 3
 
 
 def fallback_methods(fallback):
@@ -48,6 +54,69 @@ def should_fall_back(out, methods, refine):
     """Whether the fallback runs after the Newton outcome ``out``."""
     return bool(methods) and refine and out.status in FALLBACK_STATUSES and \
         (out.status not in AFTER_ITERATING or bool(out.niter))
+
+
+def growth_bound(out):
+    """Whether ``out`` is the ``MAX_NODES`` outcome of segments whose growth needs more than
+    ``max_nodes`` nodes: the fallback's re-seed on fewer nodes would integrate segments that grow
+    even more, so it cannot help."""
+    return out.status == Status.MAX_NODES and out.detail.startswith(GROWTH_NODES_DETAIL)
+
+
+class _FailedInARow(Exception):
+    """Raised by :class:`_Guarded` out of a root method: ``limit`` failed evaluations in a row."""
+
+    def __init__(self, ev, limit):
+        super().__init__("failed evaluations")
+        self.ev, self.limit = ev, limit
+
+
+def hopeless_evaluation(ev):
+    """An evaluation a root method cannot use: failed (integration, non-finite values, exception),
+    or a residual whose squared norm is not finite (``|F| > ~1e154``: the flow across a segment
+    grew beyond what the shooting system can resolve in double precision)."""
+    if not ev.ok:
+        return True
+    with np.errstate(all="ignore"):
+        return not np.isfinite(float(ev.F @ ev.F))
+
+
+class _Guarded:
+    """The recorder ``record`` for a root method: the same calls and attributes, but the
+    ``limit``-th hopeless evaluation in a row (:func:`hopeless_evaluation`), or a hopeless
+    first one, raises :class:`_FailedInARow` (scipy's hybr and lm would go on shrinking their
+    steps, one failing integration, up to ``max_steps``, each)."""
+
+    def __init__(self, record, limit):
+        self._record, self._limit, self._run, self._first = record, limit, 0, True
+
+    def __call__(self, sh, z, jac):
+        ev = self._record(sh, z, jac)
+        bad = hopeless_evaluation(ev)
+        self._run = self._run + 1 if bad else 0
+        if bad and (self._first or self._run >= self._limit):
+            raise _FailedInARow(ev, 1 if self._first else self._limit)
+        self._first = False
+        return ev
+
+    def __getattr__(self, name):
+        return getattr(self._record, name)
+
+
+def _guarded_root(method, loose, zf, lopts, record, root_options, admissible, max_fev):
+    """:func:`root_solve` with the fallback's early stop, stopped by a hopeless first evaluation or
+    ``FALLBACK_FAILURES`` hopeless ones in a row (:class:`_Guarded`; then the Outcome of the last
+    one); floating-point warnings of such evaluations silenced (the outcome says what happened)."""
+    try:
+        with np.errstate(all="ignore"):
+            return root_solve(loose, zf, method, lopts, _Guarded(record, FALLBACK_FAILURES), root_options,
+                              admissible=admissible, max_fev=max_fev, early_stop=True)
+    except _FailedInARow as stop:
+        ev = stop.ev
+        st, det = failure_status(ev) if not ev.ok else (Status.NONFINITE, "residual norm overflows")
+        what = ("at the re-seeded guess: " if stop.limit == 1 else
+                f"{stop.limit} unusable evaluations in a row, the last: ")
+        return Outcome(st, what + det, ev.z, ev, loose, 0)
 
 
 def uniform_reseed(sh, z, refine):
@@ -99,12 +168,13 @@ def _attempt(method, shf, zf, loose, lopts, opts, record, limiter, root_options,
     Returns ``(attempt record, polished Outcome or None, iterations)``.
     """
     before = record.count
-    root = root_solve(loose, zf, method, lopts, record, root_options,
-                      admissible=admissible, max_fev=10 * opts.max_iter, early_stop=True)
+    root = _guarded_root(method, loose, zf, lopts, record, root_options, admissible, 10 * opts.max_iter)
     attempt = {"method": method, "status": int(root.status), "niter": int(root.niter),
                "nfev": record.count - before}
     if root.status != Status.CONVERGED:
         record.log("info", f"fallback {method}: {STATUS_NAMES[root.status]} ({root.detail})")
+        if root.status in AFTER_ITERATING:  # the integration failures say why
+            attempt["detail"] = root.detail
         return attempt, None, root.niter
     record.log("info", f"fallback {method} converged ({root.niter} iterations, "
                f"{attempt['nfev']} evaluations); Newton polish at rtol {shf.rtol:g}")
@@ -127,10 +197,18 @@ def fallback_solve(sh0, z0, out, methods, opts, record, limiter, root_options):
     (MINPACK hybr / lm with the analytic shooting Jacobian) at the integrator
     tolerance ``max(rtol, FALLBACK_RTOL)`` and ``tol``, and polishes the first
     root found by the default Newton iteration at the requested tolerances.
-    Returns (Outcome, info dict or None when skipped); the Outcome is ``out``
-    (its detail extended, its ``niter`` that of the default method) when nothing
+    Not run after a ``MAX_NODES`` outcome caused by growth (:func:`growth_bound`): ``out``
+    and ``{"skipped": why, "success": False, ...}``.  A root method stops at a hopeless
+    re-seeded guess or after ``FALLBACK_FAILURES`` hopeless evaluations in a row (:class:`_Guarded`).
+    Returns (Outcome, info dict or None when skipped for too many unknowns); the Outcome
+    is ``out`` (its detail extended, its ``niter`` that of the default method) when nothing
     converged, else ``niter`` counts all iterations.
     """
+    if growth_bound(out):
+        why = ("the growth of the transition matrix needs more than max_nodes nodes; a uniform "
+               "re-seed on fewer nodes cannot be integrated")
+        record.log("info", f"fallback skipped: {why}")
+        return out, {"methods": list(methods), "skipped": why, "attempts": [], "success": False}
     refine = _pieces(sh0, opts, record)
     if refine is None:
         return out, None
@@ -154,6 +232,7 @@ def fallback_solve(sh0, z0, out, methods, opts, record, limiter, root_options):
             info["success"] = True
             return Outcome(Status.CONVERGED, "", pol.z, pol.ev, pol.sh, out.niter + extra_iter), info
     info["success"] = False
-    tried = ", ".join(f"{a['method']} {STATUS_NAMES[a['status']]}" for a in info["attempts"])
+    tried = ", ".join(f"{a['method']} {STATUS_NAMES[a['status']]}"
+                      + (f" ({a['detail']})" if a.get("detail") else "") for a in info["attempts"])
     detail = (out.detail + "; " if out.detail else "") + f"fallback on {shf.m} nodes: {tried}"
     return Outcome(out.status, detail, out.z, out.ev, out.sh, out.niter), info

@@ -25,8 +25,9 @@ damped_step, line_search, accept
     contraction (Jacobian reuse, simplified Newton) or asks for a fresh one
 trust_region_step, dogleg
     the least-squares globalization once damping has failed
-insert_nodes, split_ill_conditioned, stragglers
-    node insertion: where the defects are, where ``Phi`` grows, where the lockstep lags
+insert_nodes, split_ill_conditioned, split_blow_up, stragglers
+    node insertion: where the defects are, where ``Phi`` grows, where a trial's flow ran away
+    (before damping below ``lam_switch``), where the lockstep lags
 coarse_restart
     damping failed on the placed nodes: restart on the given nodes
 """
@@ -36,7 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._growth import GROWTH_SAMPLES, rate_along_lines
 from ._linear import LinearSolver, factored, singular_below
+from ._model import UserFunctionError
 from ._progress import _crawl, _hopeless, _stalled
 from ._outcome import Outcome, failure_status, is_converged
 from ._result import Status
@@ -68,6 +71,9 @@ class NewtonOptions:
     ``polish``: at convergence, up to ``polish_steps`` simplified Newton steps while the scaled
     correction exceeds ``polish_above * tol`` (:meth:`_Newton.converged`; ``solve_bvp`` sets it
     with scipy's meaning of ``tol``, where ``tol`` here is the integrator's ``rtol``).
+    ``blow_up_growth``: when a trial's flow runs away in a segment (:data:`BLOW_UP`), the segments
+    whose rate bound predicts a growth above it are cut into pieces that grow by at most about
+    ``blow_up_growth ** (1 / 1.5)`` (:meth:`_Newton.split_blow_up`).
     """
 
     tol: float = 1e-8
@@ -96,11 +102,23 @@ class NewtonOptions:
     polish: bool = False
     polish_above: float = 1e-2
     polish_steps: int = 2
+    blow_up_growth: float = 10.0
 
 
 #: a first pass stops a segment once ``||Phi||_inf > max_growth ** GROWTH_STOP``: beyond doubt a
 #: segment to cut (the growth of one between ``max_growth`` and that is measured whole)
 GROWTH_STOP = 2.0
+#: failures of a trial integration that mean its flow ran away inside a segment (non-finite values,
+#: or a step size the runaway drove to underflow): the segments are cut (:meth:`_Newton.split_blow_up`)
+#: instead of damping further.  A trial stopped by the step cap (``"max_steps"``) is cut as well once a
+#: step has been accepted; at the guess itself it goes to the hand-over, when there is one
+#: (``NewtonOptions.handover``: a capped first trial is what a wild step such as a period of the wrong
+#: sign gives, which finer segments do not cure)
+BLOW_UP = ("nonfinite", "underflow")
+#: a full Newton step whose contraction ``theta`` is at most this is accepted whatever the residual
+#: does: Deuflhard's local convergence region of the ordinary Newton iteration (``h_0 = 2 theta < 1``),
+#: where a residual that grows only reflects an ill-conditioned Jacobian
+THETA_LOCAL = 0.5
 
 
 def _wnorm(v, w):
@@ -115,9 +133,11 @@ def _scaled(dz, w):
 
 def _monotone(theta, lam, nFt, nF, growth):
     """Deuflhard's natural monotonicity test ``theta <= 1 - lam/4`` (guarded against an
-    exploding residual ``|F_t| > growth |F|``), or the residual decrease ``|F_t| <= (1 - lam/4) |F|``
-    (guarded against a wild simplified correction ``theta > growth``)."""
-    return (theta <= 1.0 - lam / 4.0 and nFt <= growth * nF) or \
+    exploding residual ``|F_t| > growth |F|``, except for a full step with ``theta <= THETA_LOCAL``),
+    or the residual decrease ``|F_t| <= (1 - lam/4) |F|`` (guarded against a wild simplified
+    correction ``theta > growth``)."""
+    tame = nFt <= growth * nF or (lam == 1.0 and theta <= THETA_LOCAL)
+    return (theta <= 1.0 - lam / 4.0 and tame) or \
         (nFt <= (1.0 - lam / 4.0) * nF and theta <= growth)
 
 
@@ -219,11 +239,54 @@ class _Newton:
         self.refinements += 1
         return z
 
+    def split_blow_up(self, z, seg):
+        """Cut the segments of ``z`` whose flow a trial step made run away (segment ``seg``) or may.
+
+        The rate bound ``mu(f_y)`` of :func:`_rate_profiles`, along the straight lines between the
+        node states of ``z``, predicts the growth of each segment's linearization; every segment
+        where it exceeds ``blow_up_growth``, and ``seg`` itself, is cut into pieces of equal
+        predicted growth (:meth:`Shooting.split_by_growth`, new node states interpolated linearly:
+        the flow from ``z`` across such a segment is what ran away).  When the samples of the bound
+        would not fit in :data:`RATE_SAMPLE_FLOATS`, or ``fun_jac`` fails on the lines, ``seg`` alone
+        is cut; without room for the cuts under ``max_nodes``, ``seg`` alone is halved.  Returns the
+        new ``z``.
+        """
+        sh, opts = self.sh, self.opts
+        Y, p = sh.unpack(z)
+        x = sh.geom.x(p)
+        growth, profiles = np.ones(sh.m - 1), {}
+        samples = _rate_samples(sh)
+        if samples:
+            try:
+                growth, profiles = _rate_profiles(sh, Y, p, x, np.arange(sh.m - 1), samples)
+            except UserFunctionError:  # fun_jac failed on the lines: cut the segment that ran away only
+                pass
+        unknown = np.flatnonzero(np.isnan(growth))  # f_y not finite on the line: no bound there
+        growth[unknown] = 1.0
+        for i in unknown:
+            profiles.pop(int(i), None)
+        limit = min(opts.max_growth, opts.blow_up_growth) if opts.max_growth > 1.0 else opts.blow_up_growth
+        segs = sorted(set(np.flatnonzero(growth > limit).tolist()) | {int(seg)})
+        new, z2 = sh.split_by_growth(z, segs, growth, limit, profiles=profiles, max_nodes=opts.max_nodes)
+        if new is None:
+            segs = [int(seg)]
+            mid = 0.5 * (Y[:, seg] + Y[:, seg + 1])
+            new, z2 = sh.insert(z, np.array(segs), np.array([0.5]), mid[None, :])
+        self.log("info", f"iteration {self.niter}: trial integration failed in segment {seg}: cutting "
+                 f"{len(segs)} segment(s) by the rate bound of f_y, {sh.m} -> {new.m} nodes")
+        self.sh = new
+        self.refinements += 1
+        return z2
+
     def split_growth(self, z, ev, segs):
         """Cut the segments ``segs`` of ``ev`` into pieces by the growth of their ``Phi`` (where it
-        grows, for the segments a first pass stopped: ``ev.growth_profile``)."""
+        grows, for the segments a first pass stopped: ``ev.growth_profile``): the new ``z``, or the
+        ``MAX_NODES`` Outcome when the growth needs more than ``max_nodes`` nodes."""
         sh, opts = self.sh, self.opts
-        new, z2 = sh.split_by_growth(z, segs, ev.growth, opts.max_growth, profiles=ev.growth_profile)
+        new, z2 = sh.split_by_growth(z, segs, ev.growth, opts.max_growth, profiles=ev.growth_profile,
+                                     max_nodes=opts.max_nodes)
+        if new is None:  # the growth needs more than max_nodes nodes (z2: why)
+            return self.out(Status.MAX_NODES, z2, z, ev)
         if new.m > opts.max_nodes:  # not enough room: halve them instead
             return self.split(z, segs, "ill-conditioned segments")
         self.log("info", f"ill-conditioned segments: cutting {len(segs)} segment(s) by growth, "
@@ -295,6 +358,8 @@ class _Newton:
                 segs = _long_segments(ev, self.opts)
                 if segs and self.can_split(len(segs)):
                     z = self.split_growth(z, ev, segs)
+                    if isinstance(z, Outcome):
+                        return z.z, z
                     ev = self.evaluate(z, True, first=True)
                 else:  # no cut allowed: the whole flow
                     ev = self.evaluate(z, True)
@@ -309,6 +374,8 @@ class _Newton:
                 if not segs or not self.can_split(len(segs)):
                     return z, ev
                 z = self.split_growth(z, ev, segs)
+                if isinstance(z, Outcome):
+                    return z.z, z
                 ev = self.evaluate(z, True, first=True)
                 continue
             z = self.split(z, segs, why)
@@ -436,16 +503,21 @@ class _Newton:
 
     def split_ill_conditioned(self, segs):
         """Split the segments ``segs`` whose transition matrix grew beyond ``max_growth``."""
-        self.z = self.split_growth(self.z, self.ev, segs)
+        z = self.split_growth(self.z, self.ev, segs)
+        if isinstance(z, Outcome):
+            return z
+        self.z = z
         return self.refresh()
 
     # -- damped Newton -------------------------------------------------------
     def damped_step(self, dz, w, nF):
         """A damped Newton step along ``dz`` (``w`` the scaling, ``nF`` = ``|F(z)|``).
 
-        Accepted: :meth:`accept`.  Rejected with a kept Jacobian: redo the iteration
-        with a fresh one; on nodes placed for speed: :meth:`coarse_restart`; else
-        switch to the trust region (:meth:`trust_region_step`).
+        Accepted: :meth:`accept`.  Rejected because the last trial's flow ran away in a
+        segment (:data:`BLOW_UP`; or hit the step cap, unless the hand-over applies):
+        :meth:`split_blow_up` and redo the iteration on the cut system.  Rejected
+        with a kept Jacobian: redo the iteration with a fresh one; on nodes placed for speed:
+        :meth:`coarse_restart`; else switch to the trust region (:meth:`trust_region_step`).
         """
         opts = self.opts
         ndz = _wnorm(dz, w)
@@ -458,6 +530,18 @@ class _Newton:
                  f"{'accepted' if accepted else 'rejected'}{'' if self.fresh else ' (simplified)'}")
         if accepted:
             return self.accept(lam, theta, zt, evt)
+        handover = opts.handover and not self.moved
+        if self.fresh and evt is not None and evt.failed_segment is not None and self.can_split(1) and \
+                (evt.failure in BLOW_UP or (evt.failure == "max_steps" and not handover)):
+            # the trial's flow ran away in a segment: damping further only takes steps that barely
+            # move; cut the segments instead and redo this iteration on the finer system
+            kept = self.sh, self.z, self.ev
+            self.z = self.split_blow_up(self.z, evt.failed_segment)
+            if self.refresh() is None:
+                self.niter -= 1
+                return None
+            self.sh, self.z, self.ev = kept  # the cut system cannot be integrated: a rejected step
+            self.log("info", f"iteration {self.niter}: the cut system cannot be integrated, cuts undone")
         if not self.fresh:
             self.niter -= 1  # the stale Jacobian failed: refresh it and redo this iteration
             return self.refresh()
@@ -466,12 +550,14 @@ class _Newton:
             # user's nodes, whose longer segments let the flow itself carry the iterate
             # (nonlinear elimination of the placed nodes; see docs/engine.md, Globalization)
             return self.coarse_restart()
-        if opts.handover and not self.moved:
+        if handover:
             # the Newton direction is useless at the guess itself: the trust region has never
             # converged from there (it crawls into a local minimum of |F|^2); the fallback's
             # refined grid is the better bet (docs/engine.md, Globalization)
-            return self.out(Status.NO_PROGRESS, f"damped Newton failed at the initial guess "
-                            f"(lam {lam:.2g}, theta {theta:.3g})", self.z, self.ev)
+            why = (f"the trial at lam {lam:.2g} could not be integrated: {failure_status(evt)[1]}"
+                   if evt is not None and not evt.ok else f"lam {lam:.2g}, theta {theta:.3g}")
+            return self.out(Status.NO_PROGRESS, f"damped Newton failed at the initial guess ({why})",
+                            self.z, self.ev)
         # damping failed with a fresh Jacobian: switch to the trust-region mode
         self.log("info", f"iteration {self.niter}: damped Newton failed, trust-region steps")
         self.radius = max(opts.lam_switch * ndz, 1e-3) * np.sqrt(self.z.size)
@@ -495,7 +581,11 @@ class _Newton:
             zt = z + lam * dz
             evt = self.evaluate(zt, optimistic, trial=True)
             optimistic = False
-            if not evt.ok:
+            if not evt.ok:  # a quarter of the step, but never below lam_switch: the step is rejected
+                self.log("debug", f"iteration {self.niter}: trial at lam {lam:.3g} not integrable "
+                         f"({failure_status(evt)[1]})")
+                if 0.25 * lam < opts.lam_switch:
+                    break
                 lam *= 0.25
                 continue
             dzb = -lin.solve(evt.F)
@@ -647,6 +737,39 @@ class _Newton:
             return self.out(Status.NO_PROGRESS, f"residual norm {nF:.3e} after {self.niter} iterations", z, ev)
         self.z = self.split(z, segs, "no progress")
         return self.refresh()
+
+
+#: the most floats the samples of :func:`_rate_profiles` may take (the columns of ``fun`` of a
+#: finite-difference ``f_jac`` and the matrices ``f_y``): 32 MB
+RATE_SAMPLE_FLOATS = 2 ** 22
+
+
+def _rate_samples(sh):
+    """Points per segment for :func:`_rate_profiles` of all segments of ``sh`` within
+    :data:`RATE_SAMPLE_FLOATS` (at most ``GROWTH_SAMPLES``), or 0 when even 4 do not fit."""
+    n = sh.n
+    columns = 1 if getattr(sh.model, "fun_jac", None) is not None else 2 * n + 1
+    per_point = (sh.m - 1) * (n * columns + n * n)
+    q = min(GROWTH_SAMPLES, RATE_SAMPLE_FLOATS // max(per_point, 1))
+    return int(q) if q >= 4 else 0
+
+
+def _rate_profiles(sh, Y, p, x, segs, samples=GROWTH_SAMPLES):
+    """The growth of the linearized flow that the rate bound predicts along each segment of
+    ``segs`` (K,) of ``sh`` at node states ``Y`` (n, m), ``p``, node positions ``x`` (m,): the bound
+    of :func:`~._growth.rate_along_lines` integrated over each segment.
+
+    Returns ``growth`` (K,) (``exp`` of the integral, ``inf`` where it overflows) and ``profiles``
+    ``{segment: (tau (samples + 1,), cumulative log growth (samples + 1,))}``, the profiles
+    :meth:`Shooting.split_by_growth` cuts into equal parts.
+    """
+    K, Q = segs.size, samples
+    grid = np.linspace(0.0, 1.0, Q + 1)
+    rate = rate_along_lines(sh.model, sh.geom.seg_arc, Y, p, x, segs, Q)
+    with np.errstate(all="ignore"):
+        cum = np.concatenate([np.zeros((K, 1)), np.cumsum(rate, axis=1) / Q], axis=1)
+        growth = np.exp(cum[:, -1])
+    return growth, {int(i): (grid, c) for i, c in zip(segs, cum)}
 
 
 def _long_segments(ev, opts):

@@ -31,7 +31,8 @@ import scipy.sparse as sp
 
 from . import _blocks, _implicit, _linear, _pins, _rk
 from ._integrators import INTEGRATORS, IntegratorChoice, auto_flow
-from ._growth import GROWTH_SAMPLES, equal_growth, predicted_growth
+from ._growth import (GROWTH_SAMPLES, equal_growth, fit_pieces, fitted_blend, growth_nodes_detail, growth_ratio,
+                      predicted_growth)
 from ._model import FlowDifferences, UserFunctionError
 
 __all__ = ["Geometry", "Shooting", "Evaluation"]
@@ -610,27 +611,46 @@ class Shooting:
         segs = np.unique(np.asarray(segs, int))
         return self.insert(z, segs, np.full(segs.size, 0.5), self.midpoints(z, segs))
 
-    def split_by_growth(self, z, segs, growth, max_growth, safety=1.5, max_pieces=64, profiles=None):
+    def split_by_growth(self, z, segs, growth, max_growth, safety=1.5, max_pieces=64, profiles=None,
+                        max_nodes=None):
         """(new Shooting, new z) with each segment of ``segs`` cut into pieces by its growth.
 
         A segment whose transition matrix has ``||Phi||_inf = g > max_growth``
-        is cut into ``ceil(safety log g / log max_growth)`` pieces (at least 2,
-        at most ``max_pieces``), so that each piece grows by about
-        ``max_growth^(1/safety)``: equal pieces (a uniform growth rate), or, for a
-        segment with a growth profile in ``profiles`` (``{segment: (tau, cumulative
-        log growth)}``, :meth:`predicted_growth`), pieces of equal predicted growth.
+        is cut into ``ceil(safety log g / log max_growth)`` pieces (at least 2), so
+        that each piece grows by about ``max_growth^(1/safety)``: equal pieces (a
+        uniform growth rate), or, for a segment with a growth profile in ``profiles``
+        (``{segment: (tau, cumulative log growth)}``, :meth:`predicted_growth`), pieces
+        of equal predicted growth.  The counts are computed from ``log g`` (the profile's
+        last entry where ``g`` overflowed to ``inf``); a segment whose growth is unknown
+        (``inf`` or NaN without a profile) gets ``max_pieces``.  With ``max_nodes``, the
+        margin ``safety`` is lowered (towards pieces that grow by ``max_growth``) so that
+        the new system has at most ``max_nodes`` nodes (:func:`~._growth.fit_pieces`).
         The new node states interpolate the node states linearly: the flow across a
         segment that grows this much is what cannot be trusted.
+
+        Returns
+        -------
+        (Shooting, (N,) ndarray), or (None, str)
+            The cut system and its unknowns; ``(None, why)`` when even pieces that grow by
+            ``max_growth`` need more than ``max_nodes`` nodes (``why``: the detail of the
+            ``MAX_NODES`` outcome, :func:`~._growth.growth_nodes_detail`).
         """
         segs = np.asarray(segs, int)
-        g = np.maximum(np.asarray(growth, float)[segs], max_growth * 1.0001)
-        with np.errstate(all="ignore"):
-            ratio = np.log(g) / np.log(max_growth)
-        pieces = np.clip(np.ceil(safety * np.where(np.isfinite(ratio), ratio, max_pieces)), 2,
-                         max_pieces).astype(int)
-        rep = np.repeat(segs, pieces - 1)
         profiles = profiles or {}
-        taus = np.concatenate([equal_growth(q, profiles.get(int(i))) for i, q in zip(segs, pieces)])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            log_g = np.log(np.asarray(growth, float)[segs])
+        for j, i in enumerate(segs):
+            if not np.isfinite(log_g[j]) and int(i) in profiles:
+                log_g[j] = profiles[int(i)][1][-1]
+        ratio = growth_ratio(log_g, max_growth)
+        room = np.inf if max_nodes is None else max_nodes - self.m
+        pieces, least, wanted = fit_pieces(ratio, safety, room, max_pieces)
+        if pieces is None:
+            return None, growth_nodes_detail(self.m, least, wanted, max_nodes)
+        blend = fitted_blend(pieces, ratio)
+        rep = np.repeat(segs, pieces - 1)
+        taus = np.concatenate([equal_growth(q, profiles.get(int(i)), b)
+                               for i, q, b in zip(segs, pieces, blend)])
         Y, _ = self.unpack(z)
         y0, y1 = Y[:, rep].T, Y[:, rep + 1].T
         return self.insert(z, rep, taus, y0 + taus[:, None] * (y1 - y0))
