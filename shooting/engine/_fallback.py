@@ -36,12 +36,18 @@ FALLBACK_MAX_UNKNOWNS = 600
 #: end a root method of the fallback: its steps then land where the flow cannot be integrated, and
 #: each such evaluation may cost a whole integration up to ``max_steps``
 FALLBACK_FAILURES = 3
+#: the default fallback (``fallback=True``) ends, when hybr on the re-seeded grid failed, with lm on
+#: the given nodes (the method name :data:`GIVEN_LM`) if they hold at most
+#: ``GIVEN_NODES_LM_MAX_UNKNOWNS`` unknowns (False: hybr only)
+GIVEN_NODES_LM = True
+GIVEN_NODES_LM_MAX_UNKNOWNS = 200
+GIVEN_LM = "lm-given-nodes"
 
 
 def fallback_methods(fallback):
     """The root methods of the ``fallback`` option (() when disabled)."""
     if fallback is True:
-        return ("hybr",)
+        return ("hybr", GIVEN_LM) if GIVEN_NODES_LM else ("hybr",)
     if fallback is False or fallback is None:
         return ()
     methods = (fallback,) if isinstance(fallback, str) else tuple(fallback)
@@ -188,6 +194,12 @@ def _attempt(method, shf, zf, loose, lopts, opts, record, limiter, root_options,
     return attempt, pol, root.niter + pol.niter
 
 
+def admissible0(sh):
+    """The admissibility test of the root methods on ``sh``: switching points kept ordered (None
+    for a single-arc problem)."""
+    return (lambda z: arcs_ordered(sh, z)) if sh.geom.n_switch else None
+
+
 def fallback_solve(sh0, z0, out, methods, opts, record, limiter, root_options):
     """Last resort after the default method failed: a robust root method on a refined grid.
 
@@ -217,15 +229,26 @@ def fallback_solve(sh0, z0, out, methods, opts, record, limiter, root_options):
     loose = shf.loosened(rl, sh0.atol * rl / sh0.rtol)
     lopts = _newton.NewtonOptions(**{**opts.__dict__, "tol": max(opts.tol, FALLBACK_RTOL),
                                      "bc_tol": max(opts.bc_tol, FALLBACK_RTOL)})
-    admissible = (lambda z: arcs_ordered(shf, z)) if sh0.geom.n_switch else None
+    admissible = admissible0(shf)
     info = {"methods": list(methods), "nodes": int(shf.m), "refine": int(refine), "rtol": rl,
             "attempts": []}
     extra_iter = 0
     for method in methods:
-        record.log("info", f"{STATUS_NAMES[out.status]} after {out.niter} iterations: fallback "
-                   f"{method} from the guess on {shf.m} uniform nodes ({refine} per given segment), rtol {rl:g}")
-        attempt, pol, niter = _attempt(method, shf, zf, loose, lopts, opts, record, limiter, root_options,
-                                       admissible)
+        if method == GIVEN_LM:
+            # the re-seeded grid did not help: Levenberg-Marquardt on the given nodes themselves,
+            # where a few long segments let the flow carry the iterate (small systems only: lm
+            # takes many Jacobians)
+            if sh0.n * sh0.m + sh0.k > GIVEN_NODES_LM_MAX_UNKNOWNS:
+                continue
+            record.log("info", f"fallback lm on the {sh0.m} given nodes, rtol {rl:g}")
+            attempt, pol, niter = _attempt("lm", sh0, z0, sh0.loosened(rl, sh0.atol * rl / sh0.rtol), lopts, opts,
+                                           record, limiter, root_options, admissible0(sh0))
+            attempt.update(method=GIVEN_LM, nodes=int(sh0.m))
+        else:
+            record.log("info", f"{STATUS_NAMES[out.status]} after {out.niter} iterations: fallback "
+                       f"{method} from the guess on {shf.m} uniform nodes ({refine} per given segment), rtol {rl:g}")
+            attempt, pol, niter = _attempt(method, shf, zf, loose, lopts, opts, record, limiter, root_options,
+                                           admissible)
         info["attempts"].append(attempt)
         extra_iter += niter
         if pol is not None:

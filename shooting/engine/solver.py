@@ -176,7 +176,8 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
         singular, no_progress, max_nodes, or an integration failure after the
         first iteration): the guess re-seeded by a cubic spline on uniformly
         refined nodes (6 pieces per segment), solved by ``"hybr"`` (True, the
-        default) or the given methods of ``("hybr", "lm")`` in turn with the
+        default, which then tries ``"lm"`` on the given nodes themselves when they
+        hold at most 200 unknowns) or the given methods of ``("hybr", "lm")`` in turn with the
         analytic shooting Jacobian at ``rtol`` = max(rtol, 1e-6), then polished
         by Newton.  False disables it; it needs ``refine=True`` (it inserts
         nodes) and at most 600 unknowns on the given nodes.  ``lm`` is robust but

@@ -29,7 +29,7 @@ def test_singular_problem_reports_singular_jacobian():
 
 def test_max_iter_status():
     pr = ex.kepler(0.5)
-    res = solve_bvp(**pr.args(True), max_iter=2)
+    res = solve_bvp(**pr.args(True), max_iter=2, fallback=False)  # (the fallback's lm on the given nodes converges)
     assert res.status == Status.MAX_ITER and not res.success
     assert res.niter == 2
     assert "max_iter" in res.message

@@ -129,3 +129,29 @@ def test_rate_profile_of_a_linear_growth():
     assert np.allclose(growth, np.exp(3.0 * np.diff(x)), rtol=1e-6)
     tau, cum = profiles[1]
     assert np.allclose(cum, 3.0 * 1.5 * tau, rtol=1e-6)  # uniform along the segment
+
+
+def test_falkner_skan_from_the_fsbvp_guess_converges_by_the_fallback():
+    """Falkner-Skan ``f''' + f f'' + beta (1 - f'^2) = 0``, beta = 0.5 on [0, 6], ``f(0) = f'(0) = 0``,
+    ``f'(6) = 1``, from MATLAB fsbvp's guess (f = f' = 0, f'' = 1 on 5 nodes): damped Newton and the
+    trust region end in a local minimum of |F|^2, hybr on the re-seeded grid fails, lm on the given
+    nodes converges (the default fallback's last attempt), at scipy's defaults; f''(0) against scipy's
+    at tight tol."""
+    beta = 0.5
+
+    def fun(x, y):
+        return np.vstack([y[1], y[2], -y[0] * y[2] - beta * (1 - y[1] ** 2)])
+
+    def bc(ya, yb):
+        return np.array([ya[0], ya[1], yb[1] - 1.0])
+    x = np.linspace(0.0, 6.0, 5)
+    y = np.vstack([np.zeros(5), np.zeros(5), np.ones(5)])
+    res = solve_bvp(fun, bc, x, y)
+    assert res.status == 0, res.message
+    assert [a["method"] for a in res.fallback["attempts"]] == ["hybr", "lm-given-nodes"]
+    first = scipy_solve_bvp(fun, bc, x, y)  # scipy from the same guess, then tightened from its solution
+    ref = scipy_solve_bvp(fun, bc, first.x, first.y, tol=1e-10, max_nodes=100000)
+    assert ref.status == 0
+    assert abs(res.y[2, 0] - ref.y[2, 0]) < 1e-6
+    off = solve_bvp(fun, bc, x, y, fallback="hybr")  # hybr alone (no lm on the given nodes): fails
+    assert off.status != 0

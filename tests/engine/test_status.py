@@ -26,7 +26,7 @@ def test_status_values_are_those_of_the_results_and_sinks():
 
 
 def test_result_status_is_a_plain_int(sink):
-    res = solve_bvp(**ex.kepler(0.5).args(True), max_iter=2, sinks=sink)
+    res = solve_bvp(**ex.kepler(0.5).args(True), max_iter=2, sinks=sink, fallback=False)
     assert res.status == Status.MAX_ITER and type(res.status) is int
     assert res.status_name == "max_iter"
     assert type(sink.of("finish")[0]["status"]) is int
