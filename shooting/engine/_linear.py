@@ -71,9 +71,17 @@ class DenseLU:
     def solve(self, rhs):
         """``J^{-1} rhs`` for ``rhs`` (N,) (the minimum-norm least-squares solution when singular)."""
         if self.singular:  # as the sparse solver: LSQR, whose iteration limit regularizes
-            return spl.lsqr(self.A, rhs, atol=1e-15, btol=1e-15, iter_lim=10 * self.A.shape[0])[0]
+            return _lsqr(self.A, rhs)
         x, _info = lapack.dgetrs(self.lu[0], self.lu[1], rhs)
         return x
+
+
+def _lsqr(A, rhs):
+    """The minimum-norm least-squares solution of ``A x = rhs`` by LSQR (at most ``10 N``
+    iterations, whose limit regularizes); its floating-point warnings on a badly scaled singular
+    system stay inside the engine (the iteration judges the step it gets)."""
+    with np.errstate(all="ignore"):
+        return spl.lsqr(A, rhs, atol=1e-15, btol=1e-15, iter_lim=10 * A.shape[0])[0]
 
 
 def factored(J, rcond_min=1e-14):
@@ -139,7 +147,7 @@ class LinearSolver:
     def solve(self, rhs):
         """``J^{-1} rhs`` for ``rhs`` (N,) (the minimum-norm least-squares solution when singular)."""
         if self.singular:
-            return spl.lsqr(self.J, rhs, atol=1e-15, btol=1e-15, iter_lim=10 * self.J.shape[0])[0]
+            return _lsqr(self.J, rhs)
         return self.lu.solve(rhs)
 
 
