@@ -260,55 +260,28 @@ def kepler(e=0.5, m=12, period_guess=6.0, guess="circle"):
 
 
 def interior_shock(eps):
-    """``eps y'' + y y' - y = 0``, ``y(0) = -1``, ``y(1) = 1`` (an interior layer at x = 1/2), the
-    straight-line guess on 11 nodes: ``(fun, fun_jac, bc, bc_jac, x (11,), y (2, 11))``."""
-    def fun(x, y):
-        return np.vstack([y[1], (y[0] - y[0] * y[1]) / eps])
+    """:func:`classic_problems.interior_shock` (``eps y'' + y y' - y = 0``, ``y(0) = -1``, ``y(1) = 1``,
+    the straight-line guess on 11 nodes) as ``(fun, fun_jac, bc, bc_jac, x (11,), y (2, 11))``."""
+    from classic_problems import interior_shock as shock
 
-    def fun_jac(x, y):
-        J = np.zeros((2, 2, x.size))
-        J[0, 1] = 1.0
-        J[1, 0] = (1.0 - y[1]) / eps
-        J[1, 1] = -y[0] / eps
-        return J
-
-    def bc(ya, yb):
-        return np.array([ya[0] + 1.0, yb[0] - 1.0])
-
-    def bc_jac(ya, yb):
-        return np.array([[1.0, 0.0], [0.0, 0.0]]), np.array([[0.0, 0.0], [1.0, 0.0]])
-    x = np.linspace(0.0, 1.0, 11)
-    return fun, fun_jac, bc, bc_jac, x, np.vstack([2 * x - 1, 2 * np.ones_like(x)])
+    P = shock(eps)
+    return P.fun, P.fun_jac, P.bc, P.bc_jac, P.x, P.y
 
 
 def turning_point(eps):
-    """``eps y'' + x y' = 0`` on [-1, 1], ``y(-1) = -1``, ``y(1) = 1`` (the transition matrix grows like
-    ``exp(1 / (2 eps))``), the straight-line guess on 11 nodes: ``(fun, bc, x (11,), y (2, 11),
-    exact)``, ``exact(x) = erf(x / sqrt(2 eps)) / erf(1 / sqrt(2 eps))``."""
-    from scipy.special import erf
+    """:func:`classic_problems.turning_point` (``eps y'' + x y' = 0`` on [-1, 1], ``y(-1) = -1``,
+    ``y(1) = 1``, the straight-line guess on 11 nodes) as ``(fun, bc, x (11,), y (2, 11), exact)``
+    with ``exact(x)`` the first state ``erf(x / sqrt(2 eps)) / erf(1 / sqrt(2 eps))``, (q,)."""
+    from classic_problems import turning_point as turning
 
-    def fun(x, y):
-        return np.vstack([y[1], -x * y[1] / eps])
-
-    def bc(ya, yb):
-        return np.array([ya[0] + 1.0, yb[0] - 1.0])
-
-    def exact(x):
-        return erf(x / np.sqrt(2 * eps)) / erf(1 / np.sqrt(2 * eps))
-    x = np.linspace(-1.0, 1.0, 11)
-    return fun, bc, x, np.vstack([x, np.ones_like(x)]), exact
+    P = turning(eps)
+    return P.fun, P.bc, P.x, P.y, (lambda x: P.exact(x)[0])
 
 
-def measles(m=11):
-    """Seasonally forced SIR (Ascher, Mattheij and Russell), ``y(0) = y(1)``, the constant guess on
-    ``m`` nodes: ``(fun, bc, x (m,), y (3, m))``."""
-    mu, lam, eta, beta0 = 0.02, 0.0279, 0.01, 1575.0
+def measles():
+    """:func:`classic_problems.measles` (seasonally forced SIR, ``y(0) = y(1)``, the constant guess)
+    as ``(fun, bc, x (11,), y (3, 11))``."""
+    from classic_problems import measles as sir
 
-    def fun(x, y):
-        b = beta0 * (1 + np.cos(2 * np.pi * x))
-        return np.vstack([mu - b * y[0] * y[2], b * y[0] * y[2] - y[1] / lam, y[1] / lam - y[2] / eta])
-
-    def bc(ya, yb):
-        return ya - yb
-    x = np.linspace(0.0, 1.0, m)
-    return fun, bc, x, np.tile([[0.0635], [5.6e-4], [2.0e-4]], (1, x.size))
+    P = sir()
+    return P.fun, P.bc, P.x, P.y
