@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["check_blocks", "block_mask", "from_standard", "expanded", "diagonal_blocks", "growth_measure",
-           "off_block_size"]
+           "off_block_size", "variational_rhs"]
 
 
 def check_blocks(ode_blocks, n):
@@ -100,3 +100,29 @@ def off_block_size(J, b):
     n = J.shape[1]
     off = J[:, ~block_mask(n, b)]
     return float(np.max(np.abs(off))) if off.size else 0.0
+
+
+def variational_rhs(model, sub, p, n, k, b):
+    """``rhs(tau, Z, idx)`` of the lockstep integrator for block-form states ``Z`` (len(idx),
+    n + n b + n k): ``dPhi_q = (f_y)_qq Phi_q`` for the ``n // b`` diagonal blocks,
+    ``dG = blockdiag(f_y) G + f_p``, all in the normalized time of each segment.
+
+    ``model``: the wrapped user model (``f_jac`` in engine layout); ``sub(idx) -> (a, h, h[:, None],
+    arc)`` of the segments ``idx`` (start, length, arc); ``p`` (k,).
+    """
+    nb, nbb = n // b, n * b
+
+    def rhs(tau, Z, idx):
+        ai, hi, hci, arci = sub(idx)
+        Mi = idx.size
+        f, J, Jp = model.f_jac(ai + tau * hi, Z[:, :n].T, p, arci)
+        Jb = np.ascontiguousarray(diagonal_blocks(J, b))  # (Mi, nb, b, b)
+        out = np.empty_like(Z)
+        np.multiply(f.T, hci, out=out[:, :n])
+        dPhi = Jb @ Z[:, n:n + nbb].reshape(Mi, nb, b, b)
+        np.multiply(dPhi.reshape(Mi, nbb), hci, out=out[:, n:n + nbb])
+        if k:
+            dG = (Jb @ Z[:, n + nbb:].reshape(Mi, nb, b, k)).reshape(Mi, n, k) + Jp
+            np.multiply(dG.reshape(Mi, n * k), hci, out=out[:, n + nbb:])
+        return out
+    return rhs

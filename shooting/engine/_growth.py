@@ -189,3 +189,70 @@ def predicted_log_growth(model, seg_arc, Y, p, x, segs, tau_s, g_s, samples=GROW
     log_total = np.maximum(cum[:, -1], log_g)
     cum[:, -1] = log_total
     return log_total, {int(i): (grid, c) for i, c in zip(segs, cum)}
+
+
+#: the most floats the samples of :func:`rate_profiles` may take (the columns of ``fun`` of a
+#: finite-difference ``f_jac`` and the matrices ``f_y``): 32 MB
+RATE_SAMPLE_FLOATS = 2 ** 22
+
+
+def rate_samples(sh):
+    """Points per segment for :func:`rate_profiles` of all segments of ``sh`` within
+    :data:`RATE_SAMPLE_FLOATS` (at most ``GROWTH_SAMPLES``), or 0 when even 4 do not fit."""
+    n = sh.n
+    columns = 1 if getattr(sh.model, "fun_jac", None) is not None else 2 * n + 1
+    per_point = (sh.m - 1) * (n * columns + n * n)
+    q = min(GROWTH_SAMPLES, RATE_SAMPLE_FLOATS // max(per_point, 1))
+    return int(q) if q >= 4 else 0
+
+
+def rate_profiles(sh, Y, p, x, segs, samples=GROWTH_SAMPLES):
+    """The growth of the linearized flow that the rate bound predicts along each segment of
+    ``segs`` (K,) of ``sh`` at node states ``Y`` (n, m), ``p``, node positions ``x`` (m,): the bound
+    of :func:`rate_along_lines` integrated over each segment.
+
+    Returns ``growth`` (K,) (``exp`` of the integral, ``inf`` where it overflows) and ``profiles``
+    ``{segment: (tau (samples + 1,), cumulative log growth (samples + 1,))}``, the profiles
+    :meth:`Shooting.split_by_growth` cuts into equal parts.
+    """
+    K, Q = segs.size, samples
+    grid = np.linspace(0.0, 1.0, Q + 1)
+    rate = rate_along_lines(sh.model, sh.geom.seg_arc, Y, p, x, segs, Q)
+    with np.errstate(all="ignore"):
+        cum = np.concatenate([np.zeros((K, 1)), np.cumsum(rate, axis=1) / Q], axis=1)
+        growth = np.exp(cum[:, -1])
+    return growth, {int(i): (grid, c) for i, c in zip(segs, cum)}
+
+
+def blow_up_cut(sh, z, seg, limit, max_nodes):
+    """Cut the segments of the system ``sh`` at unknowns ``z`` whose flow a trial step made run
+    away (segment ``seg``) or may: ``(new Shooting, new z, the segments cut)``.
+
+    The rate bound of :func:`rate_profiles`, along the straight lines between the node states of
+    ``z``, predicts the growth of each segment's linearization; every segment where it exceeds
+    ``limit``, and ``seg`` itself, is cut into pieces of equal predicted growth
+    (:meth:`Shooting.split_by_growth`, new node states interpolated linearly: the flow from ``z``
+    across such a segment is what ran away).  When the samples of the bound would not fit in
+    :data:`RATE_SAMPLE_FLOATS`, or ``fun_jac`` fails on the lines, ``seg`` alone is cut; without
+    room for the cuts under ``max_nodes``, ``seg`` alone is halved.
+    """
+    Y, p = sh.unpack(z)
+    x = sh.geom.x(p)
+    growth, profiles = np.ones(sh.m - 1), {}
+    samples = rate_samples(sh)
+    if samples:
+        try:
+            growth, profiles = rate_profiles(sh, Y, p, x, np.arange(sh.m - 1), samples)
+        except UserFunctionError:  # fun_jac failed on the lines: cut the segment that ran away only
+            pass
+    unknown = np.flatnonzero(np.isnan(growth))  # f_y not finite on the line: no bound there
+    growth[unknown] = 1.0
+    for i in unknown:
+        profiles.pop(int(i), None)
+    segs = sorted(set(np.flatnonzero(growth > limit).tolist()) | {int(seg)})
+    new, z2 = sh.split_by_growth(z, segs, growth, limit, profiles=profiles, max_nodes=max_nodes)
+    if new is None:
+        segs = [int(seg)]
+        mid = 0.5 * (Y[:, seg] + Y[:, seg + 1])
+        new, z2 = sh.insert(z, np.array(segs), np.array([0.5]), mid[None, :])
+    return new, z2, segs

@@ -37,9 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._growth import GROWTH_SAMPLES, rate_along_lines
+from ._damping import _damping_prediction, _monotone, _scaled, _wnorm
+from ._growth import blow_up_cut
 from ._linear import LinearSolver, factored, singular_below
-from ._model import UserFunctionError
 from ._progress import _crawl, _hopeless, _stalled
 from ._outcome import Outcome, failure_status, is_converged
 from ._result import Status
@@ -115,39 +115,6 @@ GROWTH_STOP = 2.0
 #: (``NewtonOptions.handover``: a capped first trial is what a wild step such as a period of the wrong
 #: sign gives, which finer segments do not cure)
 BLOW_UP = ("nonfinite", "underflow")
-#: a full Newton step whose contraction ``theta`` is at most this is accepted whatever the residual
-#: does: Deuflhard's local convergence region of the ordinary Newton iteration (``h_0 = 2 theta < 1``),
-#: where a residual that grows only reflects an ill-conditioned Jacobian
-THETA_LOCAL = 0.5
-
-
-def _wnorm(v, w):
-    """Root-mean-square norm of ``v * w`` (the scaled norm of the monotonicity test)."""
-    return float(np.sqrt(np.mean((v * w) ** 2))) if v.size else 0.0
-
-
-def _scaled(dz, w):
-    """The scaled correction ``max |dz| w`` (``w = 1 / (1 + |z|)``) of the convergence tests; 0 if empty."""
-    return float(np.max(np.abs(dz) * w)) if dz.size else 0.0
-
-
-def _monotone(theta, lam, nFt, nF, growth):
-    """Deuflhard's natural monotonicity test ``theta <= 1 - lam/4`` (guarded against an
-    exploding residual ``|F_t| > growth |F|``, except for a full step with ``theta <= THETA_LOCAL``),
-    or the residual decrease ``|F_t| <= (1 - lam/4) |F|`` (guarded against a wild simplified
-    correction ``theta > growth``)."""
-    tame = nFt <= growth * nF or (lam == 1.0 and theta <= THETA_LOCAL)
-    return (theta <= 1.0 - lam / 4.0 and tame) or \
-        (nFt <= (1.0 - lam / 4.0) * nF and theta <= growth)
-
-
-def _damping_prediction(lam, ndz, dzb, dz, w):
-    """The next damping factor: Deuflhard's ``lam^2 |dz| / (2 |dz_bar - (1 - lam) dz|)``,
-    kept within ``[lam / 10, lam / 2]``."""
-    pred = lam * lam * ndz / (2.0 * max(_wnorm(dzb - (1.0 - lam) * dz, w), 1e-300))
-    return max(0.1 * lam, min(0.5 * lam, pred))
-
-
 def newton(sh, z0, opts: NewtonOptions, evaluate, limiter=None, log=None):
     """Solve ``F(z) = 0`` for the shooting system ``sh`` from ``z0``.
 
@@ -240,38 +207,11 @@ class _Newton:
         return z
 
     def split_blow_up(self, z, seg):
-        """Cut the segments of ``z`` whose flow a trial step made run away (segment ``seg``) or may.
-
-        The rate bound ``mu(f_y)`` of :func:`_rate_profiles`, along the straight lines between the
-        node states of ``z``, predicts the growth of each segment's linearization; every segment
-        where it exceeds ``blow_up_growth``, and ``seg`` itself, is cut into pieces of equal
-        predicted growth (:meth:`Shooting.split_by_growth`, new node states interpolated linearly:
-        the flow from ``z`` across such a segment is what ran away).  When the samples of the bound
-        would not fit in :data:`RATE_SAMPLE_FLOATS`, or ``fun_jac`` fails on the lines, ``seg`` alone
-        is cut; without room for the cuts under ``max_nodes``, ``seg`` alone is halved.  Returns the
-        new ``z``.
-        """
+        """Cut the segments of ``z`` whose flow a trial step made run away (segment ``seg``) or may
+        (:func:`~._growth.blow_up_cut` at ``min(max_growth, blow_up_growth)``); returns the new ``z``."""
         sh, opts = self.sh, self.opts
-        Y, p = sh.unpack(z)
-        x = sh.geom.x(p)
-        growth, profiles = np.ones(sh.m - 1), {}
-        samples = _rate_samples(sh)
-        if samples:
-            try:
-                growth, profiles = _rate_profiles(sh, Y, p, x, np.arange(sh.m - 1), samples)
-            except UserFunctionError:  # fun_jac failed on the lines: cut the segment that ran away only
-                pass
-        unknown = np.flatnonzero(np.isnan(growth))  # f_y not finite on the line: no bound there
-        growth[unknown] = 1.0
-        for i in unknown:
-            profiles.pop(int(i), None)
         limit = min(opts.max_growth, opts.blow_up_growth) if opts.max_growth > 1.0 else opts.blow_up_growth
-        segs = sorted(set(np.flatnonzero(growth > limit).tolist()) | {int(seg)})
-        new, z2 = sh.split_by_growth(z, segs, growth, limit, profiles=profiles, max_nodes=opts.max_nodes)
-        if new is None:
-            segs = [int(seg)]
-            mid = 0.5 * (Y[:, seg] + Y[:, seg + 1])
-            new, z2 = sh.insert(z, np.array(segs), np.array([0.5]), mid[None, :])
+        new, z2, segs = blow_up_cut(sh, z, seg, limit, opts.max_nodes)
         self.log("info", f"iteration {self.niter}: trial integration failed in segment {seg}: cutting "
                  f"{len(segs)} segment(s) by the rate bound of f_y, {sh.m} -> {new.m} nodes")
         self.sh = new
@@ -737,39 +677,6 @@ class _Newton:
             return self.out(Status.NO_PROGRESS, f"residual norm {nF:.3e} after {self.niter} iterations", z, ev)
         self.z = self.split(z, segs, "no progress")
         return self.refresh()
-
-
-#: the most floats the samples of :func:`_rate_profiles` may take (the columns of ``fun`` of a
-#: finite-difference ``f_jac`` and the matrices ``f_y``): 32 MB
-RATE_SAMPLE_FLOATS = 2 ** 22
-
-
-def _rate_samples(sh):
-    """Points per segment for :func:`_rate_profiles` of all segments of ``sh`` within
-    :data:`RATE_SAMPLE_FLOATS` (at most ``GROWTH_SAMPLES``), or 0 when even 4 do not fit."""
-    n = sh.n
-    columns = 1 if getattr(sh.model, "fun_jac", None) is not None else 2 * n + 1
-    per_point = (sh.m - 1) * (n * columns + n * n)
-    q = min(GROWTH_SAMPLES, RATE_SAMPLE_FLOATS // max(per_point, 1))
-    return int(q) if q >= 4 else 0
-
-
-def _rate_profiles(sh, Y, p, x, segs, samples=GROWTH_SAMPLES):
-    """The growth of the linearized flow that the rate bound predicts along each segment of
-    ``segs`` (K,) of ``sh`` at node states ``Y`` (n, m), ``p``, node positions ``x`` (m,): the bound
-    of :func:`~._growth.rate_along_lines` integrated over each segment.
-
-    Returns ``growth`` (K,) (``exp`` of the integral, ``inf`` where it overflows) and ``profiles``
-    ``{segment: (tau (samples + 1,), cumulative log growth (samples + 1,))}``, the profiles
-    :meth:`Shooting.split_by_growth` cuts into equal parts.
-    """
-    K, Q = segs.size, samples
-    grid = np.linspace(0.0, 1.0, Q + 1)
-    rate = rate_along_lines(sh.model, sh.geom.seg_arc, Y, p, x, segs, Q)
-    with np.errstate(all="ignore"):
-        cum = np.concatenate([np.zeros((K, 1)), np.cumsum(rate, axis=1) / Q], axis=1)
-        growth = np.exp(cum[:, -1])
-    return growth, {int(i): (grid, c) for i, c in zip(segs, cum)}
 
 
 def _long_segments(ev, opts):

@@ -27,9 +27,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-import scipy.sparse as sp
 
-from . import _blocks, _implicit, _linear, _pins, _rk
+from . import _assembly, _blocks, _implicit, _linear, _pins, _rk
 from ._integrators import INTEGRATORS, IntegratorChoice, auto_flow
 from ._growth import (GROWTH_SAMPLES, equal_growth, fit_pieces, fitted_blend, growth_nodes_detail, growth_ratio,
                       predicted_growth)
@@ -255,7 +254,7 @@ class Shooting:
                 return model.f(ai + tau * hi, Z[:, :n].T, p, arci).T * hci
             return rhs
         if self.blocks:
-            return self._block_rhs(sub, p)
+            return _blocks.variational_rhs(model, sub, p, n, self.k, self.blocks)
         c = n + self.k
 
         def rhs(tau, Z, idx):
@@ -268,27 +267,6 @@ class Shooting:
             out = np.empty_like(Z)
             np.multiply(f.T, hci, out=out[:, :n])
             np.multiply(dS.reshape(Mi, n * c), hci, out=out[:, n:])
-            return out
-        return rhs
-
-    def _block_rhs(self, sub, p):
-        """The variational right-hand side in the block form of :mod:`._blocks`:
-        ``dPhi_q = (f_y)_qq Phi_q`` for the ``nb`` diagonal blocks, ``dG = blockdiag(f_y) G + f_p``."""
-        n, k, b, model = self.n, self.k, self.blocks, self.model
-        nb, nbb = n // b, n * b
-
-        def rhs(tau, Z, idx):
-            ai, hi, hci, arci = sub(idx)
-            Mi = idx.size
-            f, J, Jp = model.f_jac(ai + tau * hi, Z[:, :n].T, p, arci)
-            Jb = np.ascontiguousarray(_blocks.diagonal_blocks(J, b))  # (Mi, nb, b, b)
-            out = np.empty_like(Z)
-            np.multiply(f.T, hci, out=out[:, :n])
-            dPhi = Jb @ Z[:, n:n + nbb].reshape(Mi, nb, b, b)
-            np.multiply(dPhi.reshape(Mi, nbb), hci, out=out[:, n:n + nbb])
-            if k:
-                dG = (Jb @ Z[:, n + nbb:].reshape(Mi, nb, b, k)).reshape(Mi, n, k) + Jp
-                np.multiply(dG.reshape(Mi, n * k), hci, out=out[:, n + nbb:])
             return out
         return rhs
 
@@ -488,70 +466,23 @@ class Shooting:
         return f1[:, :, None] * D[1:, None, :] - np.einsum("mij,mj->mi", Phi, f0)[:, :, None] * D[:-1, None, :]
 
     def _pattern(self):
-        """Row and column indices of the sparse Jacobian (cached per geometry)."""
-        if getattr(self, "_pat", None) is not None:
-            return self._pat
-        n, k, m = self.n, self.k, self.m
-        M = m - 1
-        i, a, b = np.meshgrid(np.arange(M), np.arange(n), np.arange(n), indexing="ij")
-        if self.blocks:  # only the diagonal blocks of every Phi_i (the order of _assemble's Phi[:, mask])
-            mask = np.broadcast_to(_blocks.block_mask(n, self.blocks), i.shape)
-            i, a, b = i[mask], a[mask], b[mask]
-        r_phi, c_phi = (i * n + a).ravel(), (i * n + b).ravel()
-        i2, a2 = np.meshgrid(np.arange(M), np.arange(n), indexing="ij")
-        r_id, c_id = (i2 * n + a2).ravel(), ((i2 + 1) * n + a2).ravel()
-        i3, a3, q3 = np.meshgrid(np.arange(M), np.arange(n), np.arange(k), indexing="ij")
-        r_g, c_g = (i3 * n + a3).ravel(), (n * m + q3).ravel()
-        cols = [np.arange(n), n * (m - 1) + np.arange(n)]
-        cols += [n * node + np.arange(n) for node in self.geom.switch_nodes]
-        cols.append(n * m + np.arange(k))
-        bcols = np.concatenate(cols)
-        rb, cb = np.meshgrid(n * M + np.arange(n + k), bcols, indexing="ij")
-        rows = np.concatenate([r_phi, r_id, r_g, rb.ravel()])
-        cols = np.concatenate([c_phi, c_id, c_g, cb.ravel()])
-        N = n * m + k
-        # CSC structure once: entry order -> (column, row) order; duplicates are summed
-        key = cols * N + rows
-        order = np.argsort(key, kind="stable")
-        uniq, slot = np.unique(key[order], return_inverse=True)
-        indptr = np.searchsorted(uniq // N, np.arange(N + 1)).astype(np.int32)
-        self._pat = (order, slot, uniq.size, (uniq % N).astype(np.int32), indptr)
+        """The sparse Jacobian's CSC structure (:func:`~._assembly.sparse_pattern`, cached per geometry)."""
+        if getattr(self, "_pat", None) is None:
+            self._pat = _assembly.sparse_pattern(self.n, self.k, self.m, self.geom.switch_nodes, self.blocks)
         return self._pat
 
     def _assemble(self, Phi, G, Y, p, ys, r0):
-        """The Jacobian as a sparse CSC matrix, (N, N)."""
+        """The Jacobian as a sparse CSC matrix, (N, N) (dense, :class:`~._linear.DenseJacobian`, for
+        at most :data:`~._linear.DENSE_MAX` unknowns)."""
         n, k, m = self.n, self.k, self.m
         N = n * m + k
         dya, dyb, dys, dp = self.bc.jac(Y[:, 0], Y[:, -1], p, ys, r0)
         if self.pin_boundary:
             self.pins = _pins.pins_of(self.n, self.m, dya, dyb, dys, dp)
+        bc_blocks = (dya, dyb, dys, dp)
         if N <= _linear.DENSE_MAX:  # factored dense: assembled dense, no sparse pattern
-            return self._assemble_dense(Phi, G, dya, dyb, dys, dp)
-        bc_blocks = [dya, dyb] + [dys[:, :, j] for j in range(self.geom.n_switch)] + [dp]
-        phi = Phi[:, _blocks.block_mask(n, self.blocks)] if self.blocks else Phi
-        data = np.concatenate([phi.ravel(), np.full((m - 1) * n, -1.0), G.ravel(),
-                               np.concatenate(bc_blocks, axis=1).ravel()])
-        order, slot, nnz, indices, indptr = self._pattern()
-        vals = np.bincount(slot, weights=data[order], minlength=nnz)
-        return sp.csc_matrix((vals, indices, indptr), shape=(N, N))
-
-    def _assemble_dense(self, Phi, G, dya, dyb, dys, dp):
-        """The Jacobian of :meth:`_assemble` as a dense :class:`~._linear.DenseJacobian`: the
-        same entries (boundary blocks on a shared column summed, as the sparse assembly does)."""
-        n, k, m = self.n, self.k, self.m
-        M, N = m - 1, n * m + k
-        J = np.zeros((N, N))
-        i = np.arange(M)
-        J[:n * M, :n * M].reshape(M, n, M, n)[i, :, i, :] = Phi  # the diagonal blocks Phi_i
-        J.reshape(-1)[n + np.arange(n * M) * (N + 1)] = -1.0  # -I right of them
-        J[:n * M, n * m:] = G.reshape(n * M, k)
-        B = J[n * M:]
-        B[:, :n] += dya
-        B[:, n * (m - 1):n * m] += dyb
-        for j, node in enumerate(self.geom.switch_nodes):
-            B[:, n * node:n * (node + 1)] += dys[:, :, j]
-        B[:, n * m:] += dp
-        return J.view(_linear.DenseJacobian)
+            return _assembly.dense_jacobian(Phi, G, bc_blocks, n, k, m, self.geom.switch_nodes)
+        return _assembly.sparse_jacobian(Phi, G, bc_blocks, n, k, m, self._pattern(), self.blocks)
 
     # -- dense output -----------------------------------------------------
     def dense_output(self, ev):

@@ -15,7 +15,9 @@ from scipy.integrate import solve_bvp as scipy_solve_bvp
 
 from shooting import solve_bvp
 from shooting.engine import Status
-from shooting.engine._newton import THETA_LOCAL, NewtonOptions, _monotone, _rate_profiles
+from shooting.engine._growth import rate_profiles as _rate_profiles
+from shooting.engine._damping import THETA_LOCAL, _monotone
+from shooting.engine._newton import NewtonOptions
 
 from engine_problems import interior_shock as shock
 from engine_problems import measles
