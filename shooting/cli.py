@@ -20,7 +20,12 @@ COMMANDS = ["trim", "steady", "table5", "table2", "solve", "sweep", "replay", "r
 
 
 class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose errors are one line and exit with code 2."""
+    """ArgumentParser whose errors are one line and exit with code 2; no abbreviated options (an
+    error names the flag the user typed, not the one argparse expanded it to)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message):  # noqa: D401 - argparse API
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -54,6 +59,10 @@ def main(argv=None) -> int:
         return 2
     except BrokenPipeError:  # e.g. piped into `head`
         return 0
+    except OSError as exc:  # an output path that cannot be written, a scheduler that cannot be reached
+        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"shooting {args.command}: error:{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"shooting {args.command}: interrupted", file=sys.stderr)
         return 130

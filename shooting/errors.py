@@ -37,7 +37,8 @@ def check_range(field: str, value, lo=None, hi=None, unit: str = "", lo_open=Fal
     hi_s = "inf" if hi is None else f"{hi:g}"
     allowed = f"{'(' if lo_open else '['}{lo_s}, {hi_s}{')' if hi_open else ']'}{u}"
     if not np.all(np.isfinite(v)):
-        raise InputError(field, f"must be a finite number, got {value!r}", allowed)
+        shown = v.flat[np.flatnonzero(~np.isfinite(v))[0]] if v.ndim else v
+        raise InputError(field, f"must be a finite number, got {float(shown)}", allowed)
     bad = np.zeros(v.shape, bool)
     if lo is not None:
         bad |= (v <= lo) if lo_open else (v < lo)

@@ -69,7 +69,10 @@ def _check_args(args):
     if args.drawdown is not None:
         check_range("--drawdown", args.drawdown, 0.0, 1.0)
     if args.periods is not None:
-        check_range("--periods", args.periods, 1, None)
+        check_range("--periods", args.periods, 1, 6)
+    if getattr(args, "mach_equation", None) == "printed":  # the TPBVP's state is V: dM/dr is not an equation of it
+        raise InputError("--mach-equation", "printed applies to the parameterized optima (table5, steady, trim); "
+                         "the exact TPBVP integrates V, where M = V/a(h) holds by construction", "consistent")
     # the model's envelope (MEAN_MACH_RANGE: the fits' Mach >= 6 plus a cycle's swing, the
     # parameterized envelope's M0 <= 16; r_f > 0)
     check_level(args.mean_mach, None if args.range_km is None else 1e3 * args.range_km, model_from_args(args))
@@ -77,6 +80,9 @@ def _check_args(args):
         raise InputError("--mean-mach", "applies to the periodic cases only", "periodic-P1 .. periodic-P4")
     if not damped and (args.drawdown is not None or args.periods is not None):
         raise InputError("--drawdown/--periods", "apply to damped-P5 only", "damped-P5")
+    if damped and args.range_km is not None and args.periods is None:
+        raise InputError("--range-km", "applies to damped-P5 with --periods only (the chain's total range)",
+                         "add --periods K")
 
 
 def _solve_options(args) -> dict:

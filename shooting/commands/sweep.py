@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import sys
 
-from ..errors import InputError
+from ..errors import InputError, check_range
 from ..problems.cruise import CASES
 from ..study.sweep import PARAMS, parse_param, run_sweep
 from ._common import add_model_arguments, dumps, model_from_args, number
@@ -44,6 +44,8 @@ def register(sub):
 
 
 def run(args) -> int:
+    if args.workers is not None:
+        check_range("--workers", args.workers, 1, None)
     cfg = model_from_args(args)
     axes = {}
     for text in args.param:

@@ -49,7 +49,7 @@ def format_result(res) -> str:
                  ["energy change e(r_f)/e(0) - 1", f"{res['energy']['relative_change']:.4f}"],
                  paper,
                  ["terminal defect", f"{res['periodicity_defect']:.2e}"]]
-    elif "J_kg_m" in res:
+    elif res.get("J_kg_m") is not None and "checks" in res:
         c = res["checks"]
         rows += [["J exact (smooth atmosphere), kg/m", _fmt(res["J_kg_m"])],
                  ["J exact (US 1976), kg/m", _fmt(res.get("J_us1976_kg_m"))],

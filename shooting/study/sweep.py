@@ -45,6 +45,10 @@ ROW_KEYS = ("key", "mean_mach", "range_km", "status", "success", "J_kg_m", "stea
             "burn_fraction", "iterations", "solve_time_s", "started_from", "attempts", "message")
 
 
+#: the most points one ``--param`` axis may have (each one an exact solve of seconds to minutes)
+MAX_AXIS_POINTS = 1000
+
+
 def parse_param(text: str) -> tuple:
     """``"mean-mach=14.6:15.6:6"`` (start:stop:count), ``"a,b,c"`` or one value -> (key, values)."""
     name, sep, spec = text.partition("=")
@@ -57,12 +61,15 @@ def parse_param(text: str) -> tuple:
             a, b, n = spec.split(":")
             if int(n) < 1:
                 raise ValueError
-            values = np.linspace(float(a), float(b), int(n))
+            values = np.linspace(float(a), float(b), min(int(n), MAX_AXIS_POINTS + 1))
         else:
             values = np.array([float(v) for v in spec.split(",")])
     except ValueError:
         raise InputError(f"--param {name}", f"{spec!r} is not start:stop:count, a list or a number",
                          "e.g. 14.6:15.6:6 or 14.6,15.0") from None
+    if values.size > MAX_AXIS_POINTS:
+        raise InputError(f"--param {name}", f"more than {MAX_AXIS_POINTS} points on one axis",
+                         f"a count in [1, {MAX_AXIS_POINTS}] (each point is an exact solve)")
     check_range(f"--param {name}", values, lo, hi, unit, lo_open=key == "range_km")
     return key, [float(v) for v in values]
 

@@ -60,7 +60,7 @@ SUMMARY_KEYS = ("case", "status", "success", "message", "optimal", "J_kg_m", "J_
                 "r_f_m", "r_u_m", "r_d_m", "switches_m", "mean_mach", "nu", "energy", "checks", "route",
                 "continuation", "range_continuation", "r_f_second_order", "phase", "arc_discovery",
                 "energy_corrected_savings_pct", "seed_energy_corrected_savings_pct",
-                "glide_alpha_law_deg", "parameterized", "floquet_multipliers", "target",
+                "glide_alpha_law_deg", "parameterized", "floquet_multipliers", "target", "start",
                 "seed", "paper", "atmosphere", "us1976", "histories_max", "model")
 
 
@@ -130,6 +130,9 @@ class CruiseResult(OptimizeResult):
     target : dict
         The energy level and r_f asked for (``solve_case(mean_mach=, range_m=)``), where the
         continuation started and its steps (:func:`~.solve.solve_at_level`).
+    start : dict
+        A continuation that failed (to a level, or in r_f): ``J_kg_m``, ``mean_mach``, ``r_f_m`` of
+        the solution it started from (its own fields of those names are then None).
     """
 
     case: str
@@ -189,6 +192,7 @@ class CruiseResult(OptimizeResult):
     parameterized: dict
     floquet_multipliers: dict
     target: dict
+    start: dict
 
     def __setitem__(self, key, value):
         if key not in _FIELDS:

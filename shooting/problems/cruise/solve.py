@@ -40,7 +40,19 @@ _NOT_INHERITED = ("checks", "histories", "y0", "p", "parameterized", "us1976", "
                   "seed_J_us1976_kg_m", "us1976_solve_time_s", "floquet_multipliers", "target")
 
 
-def _not_converged(out: CruiseResult, detail: str) -> CruiseResult:
+#: the numbers of a converged solution (:func:`~.assess.assess`): a continuation that failed does not
+#: carry its starting solution's (they are None; ``start`` keeps where the path began)
+_SOLUTION_FIELDS = ("J_kg_m", "energy_corrected_J_kg_m", "periodicity_defect", "r_f_m", "switches_m", "r_u_m",
+                    "r_d_m", "nu", "mean_mach", "energy", "steady", "J_ss_kg_m", "histories_max",
+                    "savings_vs_seed_pct", "savings_pct", "energy_corrected_savings_pct")
+
+
+def _not_converged(out: CruiseResult, detail: str, continued: bool = False) -> CruiseResult:
+    """``out`` as a NOT_CONVERGED result; ``continued``: ``out`` was copied from the solution a
+    continuation started from, whose numbers are moved to ``start`` (J, mean Mach, r_f)."""
+    if continued:
+        out["start"] = {k: out.get(k) for k in ("J_kg_m", "mean_mach", "r_f_m")}
+        out.update({k: None for k in _SOLUTION_FIELDS})
     out.update(status=CruiseStatus.NOT_CONVERGED, success=False, optimal=False,
                message=MESSAGES[CruiseStatus.NOT_CONVERGED].format(detail=detail))
     return out
@@ -138,7 +150,7 @@ def _free_range_from(name: str, prev: CruiseResult, opts: SolveOptions, sinks, l
     out.update(route=f"{prev['route']} + r_f continuation", range_continuation=dict(steps=steps, message=msg),
                solve_time_s=prev["solve_time_s"] + time.perf_counter() - t0)
     if res is None:
-        return _not_converged(out, msg)
+        return _not_converged(out, msg, continued=True)
     out.update(ocp=ocp, engine=res, iterations=int(res.niter), nfev=int(res.nfev),
                engine_residual=float(res.residual_norm))
     assess(out, ocp, res.y[:, 0], np.asarray(res.p, float), CASES[name])
@@ -190,7 +202,7 @@ def solve_at_level(prev: CruiseResult, *, mean_mach: float | None = None, range_
                engine_residual=float(res.residual_norm))
     if not res.success:
         out.update(ocp=ocp)
-        return _not_converged(out, msg if "stalled" in msg else res.message)
+        return _not_converged(out, msg if "stalled" in msg else res.message, continued=True)
     out.update(ocp=ocp, engine=res)
     assess(out, ocp, res.y[:, 0], np.asarray(res.p, float), CASES[name])
     return finish_case(out, base, opts, sinks=sinks, both_atmospheres=both_atmospheres, compare=compare, log=log)
