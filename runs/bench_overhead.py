@@ -197,6 +197,34 @@ def profile_ours(solver, kw, rounds, user_files):
     return ({g: t / rounds for g, t in groups.items()}, [(n, t / rounds) for n, t in top], total / rounds)
 
 
+def side_by_side(label, row, short):
+    """The printed lines of one benchmark row: ``label``, then ours, scipy's (and the snapshot's,
+    with its time ratio), each summarized by ``short(record)``."""
+    text = f"{label}\n  ours  {short(row['ours'])}\n  scipy {short(row['scipy'])}"
+    if "base" in row:
+        text += f"\n  base  {short(row['base'])}\n  base/ours {row['time_ratio_base_over_ours']:.2f}"
+    return text
+
+
+def case_arguments(ap, name):
+    """The options shared by the side-by-side benchmarks (``--repeat``, ``--base``, ``--cases``,
+    ``--out``, default ``runs/out/<name>.json``) added to the parser ``ap``."""
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--base", default=None, help="directory holding an unchanged snapshot of shooting/")
+    ap.add_argument("--cases", default=None, help="comma-separated indices into CASES (default: all)")
+    ap.add_argument("--out", default=None, help=f"JSON file (default runs/out/{name}.json)")
+
+
+def write_rows(args, name, rows):
+    """``rows`` of a side-by-side benchmark as JSON (``args.out`` or ``runs/out/<name>.json``)."""
+    out = Path(__file__).resolve().parent / "out"
+    out.mkdir(exist_ok=True)
+    path = Path(args.out) if args.out else out / f"{name}.json"
+    path.write_text(json.dumps({"repeat": args.repeat, "clock": "process CPU time", "rows": rows,
+                                "load_average": os.getloadavg()}, indent=1))
+    print(f"wrote {path}")
+
+
 def load_snapshot(base):
     """``solve_bvp`` of the package snapshot ``base/shooting``, imported as ``shooting_base``."""
     init = Path(base) / "shooting" / "__init__.py"

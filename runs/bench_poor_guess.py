@@ -26,7 +26,6 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
@@ -37,7 +36,7 @@ from scipy.integrate import solve_bvp as scipy_solve_bvp  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "engine"))  # the engine's test problems
-from bench_overhead import load_snapshot  # noqa: E402
+from bench_overhead import case_arguments, load_snapshot, side_by_side, write_rows  # noqa: E402
 from engine_problems import interior_shock, measles as measles_problem  # noqa: E402
 
 from shooting import solve_bvp  # noqa: E402
@@ -148,27 +147,16 @@ def _short(r):
 
 
 def _line(row):
-    text = f"{row['case']}\n  ours  {_short(row['ours'])}\n  scipy {_short(row['scipy'])}"
-    if "base" in row:
-        text += f"\n  base  {_short(row['base'])}\n  base/ours {row['time_ratio_base_over_ours']:.2f}"
-    return text
+    return side_by_side(row['case'], row, _short)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--base", default=None, help="directory holding an unchanged snapshot of shooting/")
-    ap.add_argument("--cases", default=None, help="comma-separated indices into CASES (default: all)")
-    ap.add_argument("--out", default=None, help="JSON file (default runs/out/bench_poor_guess.json)")
+    case_arguments(ap, "bench_poor_guess")
     args = ap.parse_args(argv)
     cases = None if args.cases is None else [int(c) for c in args.cases.split(",")]
     rows = bench(args.repeat, load_snapshot(args.base) if args.base else None, cases)
-    out = Path(__file__).resolve().parent / "out"
-    out.mkdir(exist_ok=True)
-    path = Path(args.out) if args.out else out / "bench_poor_guess.json"
-    path.write_text(json.dumps({"repeat": args.repeat, "clock": "process CPU time", "rows": rows,
-                                "load_average": os.getloadavg()}, indent=1))
-    print(f"wrote {path}")
+    write_rows(args, "bench_poor_guess", rows)
 
 
 if __name__ == "__main__":
