@@ -31,7 +31,7 @@ from scipy.integrate import solve_bvp as scipy_solve_bvp  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "engine"))  # the engine's test problems
-from bench_overhead import case_arguments, load_snapshot, side_by_side, write_rows  # noqa: E402
+from bench_overhead import best_of, case_arguments, load_snapshot, side_by_side, with_ratios, write_rows  # noqa: E402
 from engine_problems import turning_point  # noqa: E402
 
 from shooting import solve_bvp  # noqa: E402
@@ -78,18 +78,9 @@ def bench(repeat, base_solver, timeout, cases=None):
         solvers = {"ours": (solve_bvp, options), "scipy": (scipy_solve_bvp, {})}
         if base_solver is not None:
             solvers["base"] = (base_solver, options)
-        best = {}
-        for _ in range(repeat):
-            for name, (solver, opts) in solvers.items():
-                if name == "base" and best.get("base", {}).get("time_s", 0.0) > 5.0:
-                    continue  # a slow base solve is timed once
-                row = timed(solver, eps, opts, timeout if name == "base" else None)
-                if name not in best or row["time_s"] < best[name]["time_s"]:
-                    best[name] = row
-        row = {"eps": eps, "options": options, **best}
-        if "base" in best:
-            row["time_ratio_base_over_ours"] = best["base"]["time_s"] / best["ours"]["time_s"]
-        row["time_ratio_scipy_over_ours"] = best["scipy"]["time_s"] / best["ours"]["time_s"]
+        best = best_of(solvers, repeat, lambda key, solver, opts: timed(solver, eps, opts, timeout if key == "base"
+                                                                          else None), 5.0, ("base",))
+        row = with_ratios({"eps": eps, "options": options, **best})
         rows.append(row)
         print(_line(row), flush=True)
     return rows

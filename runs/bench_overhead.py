@@ -206,6 +206,30 @@ def side_by_side(label, row, short):
     return text
 
 
+def best_of(solvers, repeat, run, once_after_s, once):
+    """Best (least ``time_s``) of ``repeat`` interleaved rounds of every solver: ``solvers`` maps a
+    key to ``(solver, options)``, ``run(key, solver, options) -> record`` times one solve; a key in
+    ``once`` whose best so far took more than ``once_after_s`` seconds is not timed again.  Returns
+    ``{key: best record}``."""
+    best = {}
+    for _ in range(repeat):
+        for key, (solver, opts) in solvers.items():
+            if key in once and best.get(key, {}).get("time_s", 0.0) > once_after_s:
+                continue  # a slow solve is timed once
+            rec = run(key, solver, opts)
+            if key not in best or rec["time_s"] < best[key]["time_s"]:
+                best[key] = rec
+    return best
+
+
+def with_ratios(row):
+    """``row`` (with ``ours``, ``scipy`` and maybe ``base`` records) with the time ratios against ours."""
+    if "base" in row:
+        row["time_ratio_base_over_ours"] = row["base"]["time_s"] / row["ours"]["time_s"]
+    row["time_ratio_scipy_over_ours"] = row["scipy"]["time_s"] / row["ours"]["time_s"]
+    return row
+
+
 def case_arguments(ap, name):
     """The options shared by the side-by-side benchmarks (``--repeat``, ``--base``, ``--cases``,
     ``--out``, default ``runs/out/<name>.json``) added to the parser ``ap``."""

@@ -36,7 +36,7 @@ from scipy.integrate import solve_bvp as scipy_solve_bvp  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "engine"))  # the engine's test problems
-from bench_overhead import case_arguments, load_snapshot, side_by_side, write_rows  # noqa: E402
+from bench_overhead import best_of, case_arguments, load_snapshot, side_by_side, with_ratios, write_rows  # noqa: E402
 from engine_problems import interior_shock, measles as measles_problem  # noqa: E402
 
 from shooting import solve_bvp  # noqa: E402
@@ -116,18 +116,9 @@ def bench(repeat, base_solver, cases=None):
         solvers = {"ours": (solve_bvp, options), "scipy": (scipy_solve_bvp, scipy_options)}
         if base_solver is not None:
             solvers["base"] = (base_solver, options)
-        best = {}
-        for _ in range(repeat):
-            for key, (solver, opts) in solvers.items():
-                if key != "scipy" and best.get(key, {}).get("time_s", 0.0) > 3.0:
-                    continue  # a slow solve is timed once
-                row = timed(solver, case, opts, ref)
-                if key not in best or row["time_s"] < best[key]["time_s"]:
-                    best[key] = row
-        row = {"case": name, **best}
-        if "base" in best:
-            row["time_ratio_base_over_ours"] = best["base"]["time_s"] / best["ours"]["time_s"]
-        row["time_ratio_scipy_over_ours"] = best["scipy"]["time_s"] / best["ours"]["time_s"]
+        best = best_of(solvers, repeat, lambda key, solver, opts: timed(solver, case, opts, ref), 3.0,
+                       ("ours", "base"))
+        row = with_ratios({"case": name, **best})
         rows.append(row)
         print(_line(row), flush=True)
     return rows
