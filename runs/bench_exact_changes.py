@@ -26,6 +26,9 @@ hits every variant):
   variant runs with ``early_stop=False``.
 * ``+step-no-fallback``: ``+early-stop`` without the engine's fallback in the continuation steps
   (``continuation.STEP_FALLBACK = False``, the default; every other variant runs with True).
+* ``+corrector``: ``+step-no-fallback`` with the continuation steps solved as correctors
+  (``continuation.STEP_CORRECTOR = True``, the default; ``solve_bvp(..., corrector=True)``: a step
+  fails at once when damped Newton shows it will not converge; every other variant runs with False).
 
 Solves: ``p1`` the seed route of P1; ``p2`` the route of P2 from P1 (model change, re-phasing,
 mean-Mach continuation); ``p2-compare``, ``p3-compare`` the comparison of P2 (P3) with its
@@ -51,21 +54,22 @@ import time
 
 import numpy as np
 
-VARIANTS = {"before": ("complex", False, "engine", "none", "none", False, True),
-            "+alpha": ("real", False, "engine", "none", "none", False, True),
-            "+shared": ("real", True, "engine", "none", "none", False, True),
-            "+jacobian": ("real", True, "assembled", "none", "none", False, True),
-            "+secant": ("real", True, "assembled", "secant", "none", False, True),
-            "+range-secant": ("real", True, "assembled", "secant", "secant", False, True),
-            "+early-stop": ("real", True, "assembled", "secant", "none", True, True),
-            "+step-no-fallback": ("real", True, "assembled", "secant", "none", True, False)}
+VARIANTS = {"before": ("complex", False, "engine", "none", "none", False, True, False),
+            "+alpha": ("real", False, "engine", "none", "none", False, True, False),
+            "+shared": ("real", True, "engine", "none", "none", False, True, False),
+            "+jacobian": ("real", True, "assembled", "none", "none", False, True, False),
+            "+secant": ("real", True, "assembled", "secant", "none", False, True, False),
+            "+range-secant": ("real", True, "assembled", "secant", "secant", False, True, False),
+            "+early-stop": ("real", True, "assembled", "secant", "none", True, True, False),
+            "+step-no-fallback": ("real", True, "assembled", "secant", "none", True, False, False),
+            "+corrector": ("real", True, "assembled", "secant", "none", True, False, True)}
 
 
 def _set(variant):
     from shooting.problems.cruise import continuation, ocp, shoot
 
     (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
-     continuation.RANGE_PREDICTOR, early, continuation.STEP_FALLBACK) = VARIANTS[variant]
+     continuation.RANGE_PREDICTOR, early, continuation.STEP_FALLBACK, continuation.STEP_CORRECTOR) = VARIANTS[variant]
     shoot.ENGINE_OPTIONS["early_stop"] = early
 
 
@@ -170,7 +174,8 @@ def bench(solves, repeat, names=None):
     from shooting.problems.cruise import continuation, ocp, shoot
 
     defaults = (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
-                continuation.RANGE_PREDICTOR, dict(shoot.ENGINE_OPTIONS), continuation.STEP_FALLBACK)
+                continuation.RANGE_PREDICTOR, dict(shoot.ENGINE_OPTIONS), continuation.STEP_FALLBACK,
+                continuation.STEP_CORRECTOR)
     seeds, sols = {}, {}
     names = list(names or VARIANTS)
     _set(names[0])
@@ -195,7 +200,8 @@ def bench(solves, repeat, names=None):
                 rows.append(dict(solve=kind, variant=v, round=rnd, seconds=time.perf_counter() - t0, **row))
                 print(rows[-1], flush=True)
     (ocp.ALPHA_NEWTON, ocp.SHARED_TERMS, shoot.JACOBIAN, continuation.MEAN_MACH_PREDICTOR,
-     continuation.RANGE_PREDICTOR, engine_options, continuation.STEP_FALLBACK) = defaults  # the defaults again
+     continuation.RANGE_PREDICTOR, engine_options, continuation.STEP_FALLBACK,
+     continuation.STEP_CORRECTOR) = defaults  # the defaults again
     shoot.ENGINE_OPTIONS.clear()
     shoot.ENGINE_OPTIONS.update(engine_options)
     return rows

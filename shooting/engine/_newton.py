@@ -71,6 +71,12 @@ class NewtonOptions:
     ``polish``: at convergence, up to ``polish_steps`` simplified Newton steps while the scaled
     correction exceeds ``polish_above * tol`` (:meth:`_Newton.converged`; ``solve_bvp`` sets it
     with scipy's meaning of ``tol``, where ``tol`` here is the integrator's ``rtol``).
+    ``corrector``: the solve is a continuation corrector from a predicted guess (:meth:`_Newton.corrector_stop`):
+    it ends with ``CORRECTOR_STOPPED`` when damping fails, and when the damping factors fall geometrically
+    (``corrector_drops`` accepted steps in a row, each with a fresh Jacobian, at most
+    ``corrector_drop`` times the damping factor before and with contraction theta above
+    ``corrector_theta``: the iterate creeps toward a point where the Newton direction no longer
+    reduces the residual), instead of restarting on the given nodes and taking trust-region steps.
     ``blow_up_growth``: when a trial's flow runs away in a segment (:data:`BLOW_UP`), the segments
     whose rate bound predicts a growth above it are cut into pieces that grow by at most about
     ``blow_up_growth ** (1 / 1.5)`` (:meth:`_Newton.split_blow_up`).
@@ -103,6 +109,10 @@ class NewtonOptions:
     polish_above: float = 1e-2
     polish_steps: int = 2
     blow_up_growth: float = 10.0
+    corrector: bool = False
+    corrector_drops: int = 2
+    corrector_drop: float = 0.5
+    corrector_theta: float = 0.8
 
 
 #: a first pass stops a segment once ``||Phi||_inf > max_growth ** GROWTH_STOP``: beyond doubt a
@@ -169,6 +179,7 @@ class _Newton:
         self.moved = False  # a step was accepted since the (re)start from the guess
         self.full_step = False  # the iterate was reached by a full (undamped) step
         self.corrections = []  # (z, |dz|) of the iterates reached by full steps in a row
+        self.damping = []  # (lam, theta) of the steps accepted with a fresh Jacobian, for the corrector test
 
     # -- helpers -------------------------------------------------------------
     def evaluate(self, z, jac, trial=False, first=False):
@@ -469,6 +480,10 @@ class _Newton:
         self.log("debug", f"iteration {self.niter}: lam {lam:.3g}, theta {theta:.3g}, |F| {nF:.3e}, "
                  f"{'accepted' if accepted else 'rejected'}{'' if self.fresh else ' (simplified)'}")
         if accepted:
+            if opts.corrector and self.fresh:
+                stop = self.corrector_stop(lam, theta)
+                if stop is not None:
+                    return stop
             return self.accept(lam, theta, zt, evt)
         handover = opts.handover and not self.moved
         if self.fresh and evt is not None and evt.failed_segment is not None and self.can_split(1) and \
@@ -485,6 +500,9 @@ class _Newton:
         if not self.fresh:
             self.niter -= 1  # the stale Jacobian failed: refresh it and redo this iteration
             return self.refresh()
+        if opts.corrector:
+            return self.out(Status.CORRECTOR_STOPPED, f"damped Newton failed at iteration {self.niter}: lam "
+                            f"{lam:.2g}, theta {theta:.3g}", self.z, self.ev)
         if self.placed:
             # damping failed on the nodes placed for speed: restart from the guess on the
             # user's nodes, whose longer segments let the flow itself carry the iterate
@@ -570,6 +588,27 @@ class _Newton:
         if lam == 1.0 and theta < 0.5:
             self.z = self.stragglers(self.z, evt)
         return self.refresh()
+
+    def corrector_stop(self, lam, theta):
+        """The ``CORRECTOR_STOPPED`` Outcome of a continuation corrector whose damping factors fall
+        geometrically (``NewtonOptions.corrector``), else None.
+
+        Seen on the cruise continuations near a change of the extremals' structure: damping
+        factors 0.38, 0.094, 0.0089, 0.00089 with contraction 0.91, 0.99, 0.999; the residual
+        stalls while damping goes on, then the same again on the given nodes and trust-region
+        steps crawl, 20-30 evaluations in all.  A converging corrector's damping factors grow
+        back toward 1 (0.1, 0.4, 1).
+        """
+        opts = self.opts
+        self.damping.append((lam, theta))
+        d = self.damping[-(opts.corrector_drops + 1):]
+        if len(d) <= opts.corrector_drops:
+            return None
+        if all(b[0] <= opts.corrector_drop * a[0] and b[1] > opts.corrector_theta for a, b in zip(d[:-1], d[1:])):
+            lams = ", ".join(f"{v[0]:.2g}" for v in d)
+            return self.out(Status.CORRECTOR_STOPPED, f"damping factors falling at iteration {self.niter}: "
+                            f"lam {lams}, contraction theta {theta:.3g}", self.z, self.ev)
+        return None
 
     def coarse_restart(self):
         """Back to the user's nodes and guess without placement for speed (None or an Outcome)."""

@@ -71,7 +71,7 @@ def options_info(settings, fun_jac, bc_jac):
     return {"method": s.method, "tol": s.tol, "bc_tol": s.bc_tol, "rtol": s.rtol, "atol": s.atol,
             "max_iter": s.max_iter, "max_nodes": s.max_nodes, "max_steps": s.max_steps,
             "refine": s.refine, "max_growth": s.max_growth, "steps_per_segment": s.steps_per_segment,
-            "reuse_jacobian": s.reuse_jacobian, "fallback": list(s.fallback), "early_stop": s.early_stop,
+            "reuse_jacobian": s.reuse_jacobian, "fallback": list(s.fallback), "early_stop": s.early_stop, "corrector": s.corrector,
             "fun_jac": fun_jac is not None, "bc_jac": bc_jac is not None}
 
 

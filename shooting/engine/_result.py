@@ -35,6 +35,7 @@ class Status(IntEnum):
     INTEGRATION_FAILED = 6
     NONFINITE = 7
     EXCEPTION = 8
+    CORRECTOR_STOPPED = 9
 
 
 #: status -> (name, message template).  Templates may use {detail}.  The messages of 0-3
@@ -72,6 +73,10 @@ MESSAGES = {
     Status.NONFINITE: ("nonfinite", "fun or bc returned non-finite values (NaN or inf) ({detail}). Try: a "
                        "better initial guess, more nodes, or guard the right-hand side against leaving "
                        "its domain."),
+    Status.CORRECTOR_STOPPED: ("corrector_stopped", "The continuation corrector stopped: Newton will not "
+                               "converge from this guess ({detail}). Try: a shorter continuation step (a guess "
+                               "nearer the solution), or corrector=False for the engine's restart on the given "
+                               "nodes, trust-region steps and fallback."),
     Status.EXCEPTION: ("exception", "fun or bc raised an exception ({detail}). Try: fix the function, or "
                        "keep the iterates in its domain with a better guess or more nodes."),
 }

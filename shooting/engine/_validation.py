@@ -129,6 +129,7 @@ class Settings:
     derived_bc_tol: bool = False  # bc_tol follows the Newton tolerance
     integrator: str = "auto"  # "auto", "dop853" or "radau" (_shooting.INTEGRATORS)
     early_stop: bool = True  # Newton stops once its observed rate cannot reach tol within max_iter
+    corrector: bool = False  # a continuation corrector: NO_PROGRESS as soon as Newton will not converge
 
 
 def _integer(name, v, lo):
@@ -139,7 +140,7 @@ def _integer(name, v, lo):
 
 def check_options(*, method, root_methods, tol, bc_tol, rtol, atol, max_growth, max_iter, max_steps,
                   max_nodes, fallback, verbose, refine, steps_per_segment, reuse_jacobian, root_options,
-                  fallback_methods, newton_tol="tol", integrator="auto", early_stop=True):
+                  fallback_methods, newton_tol="tol", integrator="auto", early_stop=True, corrector=False):
     """The options of ``solve_bvp`` checked and normalized into :class:`Settings`.
 
     ``root_methods``: the accepted methods besides ``"newton"``;
@@ -170,7 +171,7 @@ def check_options(*, method, root_methods, tol, bc_tol, rtol, atol, max_growth, 
         raise InputError("method", f"unknown method {method!r}", "newton, " + ", ".join(root_methods))
     max_iter, max_steps = _integer("max_iter", max_iter, 1), _integer("max_steps", max_steps, 1)
     max_nodes = _integer("max_nodes", max_nodes, 2)
-    methods = fallback_methods(fallback) if method == "newton" else ()
+    methods = fallback_methods(fallback) if method == "newton" and not corrector else ()
     if verbose not in (0, 1, 2):
         raise InputError("verbose", f"got {verbose!r}", "0, 1, 2")
     if steps_per_segment is not None:
@@ -181,7 +182,7 @@ def check_options(*, method, root_methods, tol, bc_tol, rtol, atol, max_growth, 
                     max_iter=max_iter, max_steps=max_steps, max_nodes=max_nodes, fallback=methods,
                     verbose=verbose, refine=bool(refine), steps_per_segment=steps_per_segment,
                     reuse_jacobian=bool(reuse_jacobian), root_options=root_options, rms_tol=rms_tol,
-                    integrator=integrator, early_stop=bool(early_stop), **derived)
+                    integrator=integrator, early_stop=bool(early_stop), corrector=bool(corrector), **derived)
 
 
 def check_state_names(state_names, n):

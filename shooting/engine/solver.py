@@ -39,7 +39,7 @@ __all__ = ["solve_bvp", "ROOT_METHODS"]
 def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3, max_nodes=1000,
               verbose=0, bc_tol=None, *, method="newton", rtol=None, atol=None, newton_tol=None, max_iter=50,
               max_steps=10000, switches=None, refine=True, max_growth=1e4, steps_per_segment=None,
-              reuse_jacobian=True, root_options=None, fallback=True, early_stop=True,
+              reuse_jacobian=True, root_options=None, fallback=True, early_stop=True, corrector=False,
               sinks=None, telemetry=None, trajectory=False, state_names=None, x_name="x", name=None,
               problem_info=None, model=None, integrator="auto", ode_blocks=None):
     """Solve a two-point boundary-value problem by multiple shooting.
@@ -176,6 +176,15 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
         steps, with more than 1.5 times the remaining iterations needed at that
         rate (docs/engine.md, "Early stop").  The fallback then runs as after
         any MAX_ITER.  False: always use the whole budget.
+    corrector : bool
+        ``method="newton"``: the solve is the corrector of a continuation step, from a
+        guess predicted close to the solution (the last solution, or an extrapolation):
+        it ends with ``status`` 9 (CORRECTOR_STOPPED: "Try: a shorter continuation
+        step") as soon as Newton shows it will not converge from there: a damping
+        failure, or damping factors that fall geometrically (two accepted steps in a row,
+        each at most half the damping factor before, with contraction above 0.8).  No
+        restart on the given nodes, no trust-region steps, no fallback: a shorter step
+        is the cure (docs/engine.md, "Continuation correctors").  Default False.
     fallback : bool, str or sequence of str
         Last resort of ``method="newton"``, run only after it failed (max_iter,
         singular, no_progress, max_nodes, or an integration failure after the
@@ -222,7 +231,7 @@ def solve_bvp(fun, bc, x, y, p=None, S=None, fun_jac=None, bc_jac=None, tol=1e-3
         max_growth=max_growth, max_iter=max_iter, max_steps=max_steps, max_nodes=max_nodes,
         fallback=fallback, verbose=verbose, refine=refine, steps_per_segment=steps_per_segment,
         reuse_jacobian=reuse_jacobian, root_options=root_options, fallback_methods=fallback_methods,
-        newton_tol=newton_tol, integrator=integrator, early_stop=early_stop)
+        newton_tol=newton_tol, integrator=integrator, early_stop=early_stop, corrector=corrector)
     check_state_names(tel.state_names, y.shape[0])
     blocks = check_blocks(ode_blocks, y.shape[0])
     if blocks and (S is not None or prob.pairs is not None):
@@ -344,7 +353,7 @@ def _newton_options(s):
                                  steps_per_segment=s.steps_per_segment,
                                  theta_reuse=0.1 if s.reuse_jacobian else 0.0,
                                  xtol=min(1e-12, 1e-2 * s.tol), early_stop=s.early_stop,
-                                 polish=s.rms_tol is not None)
+                                 polish=s.rms_tol is not None, corrector=s.corrector)
 
 
 def _solve(sh, z0, settings, record):

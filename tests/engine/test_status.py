@@ -20,7 +20,7 @@ def test_status_values_are_those_of_the_results_and_sinks():
     assert {s.name: int(s) for s in Status} == {
         "INTERNAL_ERROR": -2, "INTERRUPTED": -1, "CONVERGED": 0, "MAX_NODES": 1, "SINGULAR": 2,
         "BC_NOT_SATISFIED": 3, "MAX_ITER": 4, "NO_PROGRESS": 5, "INTEGRATION_FAILED": 6, "NONFINITE": 7,
-        "EXCEPTION": 8}
+        "EXCEPTION": 8, "CORRECTOR_STOPPED": 9}
     assert set(MESSAGES) == set(Status) and set(STATUS_NAMES) == set(Status)
     assert STATUS_NAMES[Status.MAX_ITER] == STATUS_NAMES[4] == "max_iter"
 

@@ -245,15 +245,17 @@ def test_exact_stage_priorities_chain_then_finish_then_extras(monkeypatch, tmp_p
 def test_continuation_steps_run_without_the_engine_fallback(monkeypatch, step_fallback):
     """A continuation step is halved when it fails (the path's own globalization), so by default
     (``STEP_FALLBACK = False``) the engine's last-resort fallback does not run in it; switched on,
-    every step passes ``fallback=True`` to the engine.  P2's stored solution, one 1 % r_f step."""
+    every step passes ``fallback=True`` to the engine.  Every step is solved as a continuation
+    corrector (``STEP_CORRECTOR``).  P2's stored solution, one 1 % r_f step."""
     from shooting.problems.cruise import continuation as cont
     from shooting.problems.cruise.shoot import J_of
 
-    seen = []
+    seen, correctors = [], []
     real = cont.engine_solve
 
     def recording(*a, **kw):
         seen.append(kw.get("fallback", "engine default"))
+        correctors.append(kw.get("corrector", False))
         return real(*a, **kw)
 
     monkeypatch.setattr(cont, "engine_solve", recording)
@@ -261,5 +263,5 @@ def test_continuation_steps_run_without_the_engine_fallback(monkeypatch, step_fa
     ocp, phase, res = _p2_stored()
     o, r, steps = cont.continuation_to_range(ocp, phase, res, ocp.r_f_m * np.exp(-0.01), max_step=0.02)
     assert r is not None and r.success and len(steps) == len(seen) == 1
-    assert seen == [step_fallback]
+    assert seen == [step_fallback] and correctors == [True]
     assert J_of(o, r) == pytest.approx(0.00161610793061793, rel=0.05)

@@ -26,7 +26,7 @@ from .shoot import J_of, engine_solve, resampled_guess, strip_switch_nodes
 
 __all__ = ["continuation_mean_mach", "range_transversality", "continuation_free_range", "continuation_to_range",
            "continuation_to_level", "r_f_second_order", "ensure_minimum_in_range", "secant_guess", "RANGE_BOUNDS",
-           "STEP_MAX_ITER", "STEP_FALLBACK", "MEAN_MACH_PREDICTOR", "RANGE_PREDICTOR"]
+           "STEP_MAX_ITER", "STEP_FALLBACK", "STEP_CORRECTOR", "MEAN_MACH_PREDICTOR", "RANGE_PREDICTOR"]
 
 #: iteration budget of a continuation step: a step converges in ~5 iterations or is too long
 STEP_MAX_ITER = 15
@@ -36,6 +36,14 @@ STEP_MAX_ITER = 15
 #: (docs/profile.md): the fallback ran after each of the 5 failing steps, 71 s in all, and never
 #: converged.  True: the fallback after a failed step, as before
 STEP_FALLBACK = False
+#: a continuation step is solved as a corrector (``solve_bvp(..., corrector=True)``): it fails at
+#: once, and is halved, when damped Newton shows that it will not converge from the last solution
+#: (a damping failure, or damping factors falling geometrically), instead of the engine's restart
+#: on the given nodes and trust-region steps (docs/engine.md, "Continuation correctors").  Measured
+#: on the main job's logs (docs/profile.md): the failing steps near the stalls of P4's and P1's r_f
+#: paths took 20-30 evaluations each, the restart replaying the same damped steps; no converged
+#: step of the job needed the restart or the trust region.  False: the engine's full globalization
+STEP_CORRECTOR = True
 #: bounds of the r_f continuation toward the free-r_f optimum, relative to the seed's r_f
 RANGE_BOUNDS = (0.4, 2.5)
 #: a huge budget of solves: the cruise paths end by their step bounds
@@ -56,6 +64,11 @@ RANGE_PREDICTOR = "none"
 RANGE_AIM_OVERSHOOT = 1.25
 #: nodes per arc of a continuation step's guess (as :func:`~.shoot.resampled_guess`)
 _PER_ARC = 12
+
+
+def _step_options() -> dict:
+    """The engine options of a continuation step (not of a path's first solve)."""
+    return dict(fallback=STEP_FALLBACK, corrector=STEP_CORRECTOR)
 
 
 class _Path:
@@ -183,7 +196,7 @@ def continuation_mean_mach(ocp: CruiseOCP, phase: str, x, y, p, target: float, t
             xx, yy, pp = _guess(seed, o.n_switch)
         r = engine_solve(o, periodic_bc(o, phase), xx, yy, pp, tol,
                          max_iter if seed.first else min(max_iter, STEP_MAX_ITER), None, "continuation", verbose,
-                         method=method, **({} if seed.first else dict(fallback=STEP_FALLBACK)))
+                         method=method, **({} if seed.first else _step_options()))
         steps.append((o.mean_mach if seed.first else float(M), bool(r.success), int(r.niter)))
         if r.success:
             done.append((o.mean_mach, r))
@@ -278,7 +291,7 @@ def continuation_free_range(prev: CruiseResult, tol: float = 1e-10, max_iter: in
         def run(xx, yy, pp, guess, **options):
             r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), sinks,
                              f"{prev['case']} (r_f continuation, {on.r_f_m:.0f} m)", verbose, method=method,
-                             **{"fallback": STEP_FALLBACK, **options})
+                             **{**_step_options(), **options})
             steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter), guess=guess))
             return r
 
@@ -387,7 +400,7 @@ def continuation_to_range(ocp: CruiseOCP, phase: str, res, target_m: float, tol:
         def run(xx, yy, pp, guess, **options):
             r = engine_solve(on, periodic_bc(on, phase), xx, yy, pp, tol, min(max_iter, STEP_MAX_ITER), None,
                              f"r_f continuation to {target_m:.0f} m", 0, method=method,
-                             **{"fallback": STEP_FALLBACK, **options})
+                             **{**_step_options(), **options})
             steps.append(dict(r_f_m=on.r_f_m, success=bool(r.success), iterations=int(r.niter), guess=guess))
             return r
 
