@@ -92,3 +92,30 @@ def test_falling_damping_factors_stop_the_corrector():
 def test_corrector_status_has_a_message_saying_what_to_try():
     name, text = MESSAGES[Status.CORRECTOR_STOPPED]
     assert name == "corrector_stopped" and "Try:" in text and "corrector=False" in text
+
+
+def test_continuation_to_the_fold_with_correctors():
+    """The engine's continuation in lam toward 3.6: it ends at the fold (the step falls below
+    min_step) either way, after the same solves at the same lam values; with correctors in fewer
+    residual evaluations (109 against 160 when written)."""
+    from shooting.engine import continuation
+
+    x = np.linspace(0.0, 1.0, 6)
+    guess = dict(x=x, y=np.zeros((2, x.size)), p=None)
+
+    def run(corr):
+        calls = []
+
+        def solve(lam, seed):
+            fun, bc = _bratu(lam)
+            r = solve_bvp(fun, bc, seed.x, seed.y, tol=1e-8, fallback=False, corrector=corr and not seed.first)
+            calls.append(r.nfev)
+            return r
+
+        c = continuation(solve, 1.0, 3.6, guess, step=0.5, min_step=0.01, predictor="none")
+        return c, sum(calls)
+
+    (plain, n_plain), (corr, n_corr) = run(False), run(True)
+    assert plain.status == corr.status == 1 and not corr.success
+    assert 3.4 < corr.lam < LAM_FOLD and corr.lam == plain.lam and corr.nsolve == plain.nsolve
+    assert n_corr < n_plain
