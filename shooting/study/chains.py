@@ -62,7 +62,10 @@ def run_chains(cfg, log_context=None, progress: bool = False, periods=CHAIN_PERI
     """The chains of ``periods`` (one task each on :func:`~.cluster.open_client`), in order of K."""
     from .cluster import default_workers, open_client
 
+    from ..problems.cruise.kernel import warm_up
+
     workers = min(len(periods), default_workers()) if workers is None else workers
+    warm_up()  # the workers then load the compiled kernel from numba's on-disk cache
     with open_client(scheduler, workers) as client:
         futs = [client.submit(task_chain, K, cfg, log_context, progress, key=f"chain-K{K}")
                 for K in sorted(periods, reverse=True)]  # the longest first: it bounds the stage

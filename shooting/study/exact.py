@@ -19,6 +19,7 @@ from contextlib import nullcontext
 
 from ..models.config import DEFAULT
 from ..problems.cruise import ARC_NAMES, CASES, ROUTES, CruiseStatus, SolveOptions, solve_case, solve_free_range
+from ..problems.cruise.kernel import warm_up
 from ..problems.cruise.solve import finish_case
 from ..problems.paper import CHUANG_MORIMOTO_OPTIMAL_SAVINGS_PCT
 from .cluster import open_client
@@ -227,6 +228,7 @@ def run_exact(cfg=None, out_dir=os.path.join("runs", "out"), log_context=None, p
     n_periodic = sum(CASES[c].kind == "periodic" for c in cases)
     if jobs is None and scheduler is None and len(cases) + (2 if extras else 1) * n_periodic < 2:
         jobs = 1  # nothing to run beside the one solve: no cluster
+    warm_up()  # the workers then load the compiled kernel from numba's on-disk cache
     with open_client(scheduler, jobs) as client:
         if progress:
             print(f"[exact] tasks on {client.scheduler}", file=progress, flush=True)
@@ -279,6 +281,7 @@ def solve_extras(results: dict, cfg=None, out_dir=os.path.join("runs", "out"), l
     cfg = DEFAULT if cfg is None else cfg
     prog = progress is not None
     extras = {"relaxed": {}, "free_range": {}}
+    warm_up()
     with open_client(None, jobs) as client:
         for name, r in results.items():
             if CASES[name].kind != "periodic":

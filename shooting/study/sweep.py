@@ -31,6 +31,7 @@ from ..errors import InputError, check_range
 from ..models.config import DEFAULT
 from ..problems.cruise import CASES, SolveOptions, polish, solve_case
 from ..problems.cruise.cases import MEAN_MACH_RANGE, RANGE_M_RANGE
+from ..problems.cruise.kernel import warm_up
 from ..problems.cruise.solve import solve_at_level
 from .cluster import open_client
 from .output import dumps
@@ -170,6 +171,7 @@ def run_sweep(case: str, axes: dict, cfg=DEFAULT, out_dir=os.path.join("runs", "
         raise InputError("--case", f"{case!r}", "periodic-P1 .. periodic-P4")
     os.makedirs(os.path.join(out_dir, "points"), exist_ok=True)
     t0 = time.perf_counter()
+    warm_up()  # the workers then load the compiled kernel from numba's on-disk cache
     with open_client(scheduler, workers) as client:
         if start is None:
             start = client.submit(task_start, case, cfg, method, key=f"start-{case}").result()

@@ -25,7 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...models.dynamics import ALPHA_MAX_DEG, ALPHA_MIN_DEG, flight_point
-from .ocp import CS_STEP, R_REF_M, CruiseOCP
+from . import kernel as _kernel
+from .ocp import CS_STEP, R_REF_M, CruiseOCP, kernel_active
 
 __all__ = ["CruiseJacobian", "rhs_and_jacobian", "FD_STEP"]
 
@@ -122,6 +123,15 @@ def _alpha_sensitivity_mask(alpha, Haa):
 
 
 def rhs_and_jacobian(ocp: CruiseOCP, Y, s, p):
+    """dY/dtau (n, m), dfdy (n, n, m), dfdp (n, k, m) at states ``Y`` (n, m) on throttle ``s`` (m,):
+    :func:`.kernel.rhs_and_jacobian` when :func:`~.ocp.kernel_active`, else
+    :func:`_rhs_and_jacobian_numpy` (see there)."""
+    if kernel_active():
+        return _kernel.rhs_and_jacobian(ocp, Y, s, p)
+    return _rhs_and_jacobian_numpy(ocp, Y, s, p)
+
+
+def _rhs_and_jacobian_numpy(ocp: CruiseOCP, Y, s, p):
     """dY/dtau and its derivatives at augmented states ``Y`` (n, m) on throttle ``s`` (m,).
 
     Returns
@@ -135,8 +145,8 @@ def rhs_and_jacobian(ocp: CruiseOCP, Y, s, p):
     m = Y.shape[1]
     s = np.broadcast_to(np.asarray(s, float), (m,))
     p = np.asarray(p, float)
-    alpha, Haa, _ = ocp.alpha_star(Y, s, p)
-    F = ocp.rhs(Y, s, p, alpha=alpha)
+    alpha, Haa, _ = ocp._alpha_star_numpy(Y, s, p)
+    F = ocp._rhs_numpy(Y, s, p, alpha=alpha)
     rf = ocp.r_f(p)
     x, lam = Y[:nx], Y[nx:2 * nx]
     f0, fx, Lx, Mx = state_partials(ocp, x, alpha, s)

@@ -36,6 +36,7 @@ from ...models.config import DEFAULT, ModelConfig
 from ...models.dynamics import ALPHA_MAX_DEG, ALPHA_MIN_DEG, rates_V, flight_point
 from ...models.vehicle import cl0, cl_alpha_per_deg, induced_drag_factor, lift_coefficient
 from ...models.vehicle import thrust_coefficient_max, thrust_coefficient_max_dalpha
+from . import kernel as _kernel
 
 __all__ = ["Scales", "CruiseOCP", "R_REF_M", "CS_STEP", "arc_nodes"]
 
@@ -48,6 +49,13 @@ ALPHA_NEWTON = "real"
 #: :meth:`CruiseOCP.rhs` takes the rates from the real part of its complex-step evaluation (True)
 #: or from a second, real evaluation of the model (False, the former way; benchmarks)
 SHARED_TERMS = True
+
+
+def kernel_active() -> bool:
+    """alpha*, the right-hand side and its Jacobian are evaluated by the compiled kernel
+    (:data:`shooting.problems.cruise.kernel.ENABLED`, with the default :data:`ALPHA_NEWTON` and
+    :data:`SHARED_TERMS`, the ways the kernel computes them)."""
+    return _kernel.ENABLED and ALPHA_NEWTON == "real" and SHARED_TERMS
 
 
 def arc_nodes(switches, per_arc: int) -> np.ndarray:
@@ -301,6 +309,14 @@ class CruiseOCP:
         return z.real, z.imag / e
 
     def alpha_star(self, Y, s, p, alpha0=None, maxiter: int = 40):
+        """Minimizer alpha* (deg) of H~ over alpha at states ``Y`` (n, m) and throttle ``s``:
+        :func:`.kernel.alpha_star` when :func:`kernel_active`, else :meth:`_alpha_star_numpy`
+        (see there)."""
+        if kernel_active():
+            return _kernel.alpha_star(self, Y, s, p, alpha0=alpha0, maxiter=maxiter)
+        return self._alpha_star_numpy(Y, s, p, alpha0=alpha0, maxiter=maxiter)
+
+    def _alpha_star_numpy(self, Y, s, p, alpha0=None, maxiter: int = 40):
         """Minimizer alpha* (deg) of H~ over alpha at states ``Y`` (n, m) and throttle ``s``.
 
         Started from the closed-form minimizer of the engine-off Hamiltonian (quadratic in
@@ -357,6 +373,13 @@ class CruiseOCP:
 
     # -- right-hand side ---------------------------------------------------------------------
     def rhs(self, Y, s, p, alpha=None):
+        """dY/dtau (n, m) at augmented states ``Y`` (n, m) on arcs of throttle ``s`` (m,):
+        :func:`.kernel.rhs` when :func:`kernel_active`, else :meth:`_rhs_numpy` (see there)."""
+        if kernel_active():
+            return _kernel.rhs(self, Y, s, p, alpha=alpha)
+        return self._rhs_numpy(Y, s, p, alpha=alpha)
+
+    def _rhs_numpy(self, Y, s, p, alpha=None):
         """dY/dtau at augmented states ``Y`` (n, m) on arcs of throttle ``s`` (m,).
 
         [f~, -dH~/dx~ (complex step, alpha fixed at alpha*: envelope theorem), L~, M]; with
@@ -367,7 +390,7 @@ class CruiseOCP:
         Y = np.asarray(Y, float)
         m_ = Y.shape[1]
         if alpha is None:
-            alpha = self.alpha_star(Y, s, p)[0]
+            alpha = self._alpha_star_numpy(Y, s, p)[0]
         Yc = np.broadcast_to(Y[:2 * nx, None, :], (2 * nx, nx, m_)).astype(complex)
         idx = np.arange(nx)
         Yc[idx, idx, :] += 1j * CS_STEP
