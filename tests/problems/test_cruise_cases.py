@@ -63,7 +63,8 @@ def test_beats_seed_and_steady(solved):
     name, r = solved
     assert r.J_kg_m < r.seed_J_kg_m  # the repaired parameterized seed, same mean Mach and r_f
     assert r.J_kg_m < r.J_ss_kg_m  # steady cruise at the same mean Mach
-    assert abs(r.mean_mach - r.seed["mean_mach"]) < 1e-10
+    # the stored levels are those of the DOP853 seeds; the default Chebyshev seeds differ by ~2e-10
+    assert abs(r.mean_mach - r.seed["mean_mach"]) < 1e-9
     if name != "periodic-P2":  # mass varies: m not periodic, lam_m(r_f) = 0
         h = r.histories
         assert h["mass_kg"][0] == pytest.approx(89_930.0, rel=1e-12)
