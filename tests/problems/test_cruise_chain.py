@@ -211,3 +211,26 @@ def test_a_stored_chain_solved_again_from_its_restart(setup):
     assert out["savings_pct"]["steady"] is not None and out["baselines"]["unconstrained"]["status"] == "not_computed"
     with pytest.raises(InputError, match="restart"):
         solve_chain_from_restart({"periods": 2}, setup=setup)
+
+
+@pytest.mark.parametrize("corrector", [True, False])
+def test_coupling_steps_are_continuation_correctors(setup, monkeypatch, corrector):
+    """A short K = 2 coupling path (u = 0, 0.1, 0.2): the path's first solve has the engine's full
+    globalization; the steps after it are continuation correctors without the fallback
+    (``STEP_CORRECTOR``), or, switched off, the full globalization as well; the same path either way."""
+    from shooting.problems.cruise.chain_solve import engine_solve_chain
+
+    seen = []
+
+    def recording(*a, **kw):
+        seen.append((kw.get("corrector", False), kw.get("fallback", "engine default")))
+        return engine_solve_chain(*a, **kw)
+
+    monkeypatch.setattr(cc, "engine_solve_chain", recording)
+    monkeypatch.setattr(cc, "STEP_CORRECTOR", corrector)
+    rs, (x, y, p) = _load("damped_phi0_restart.json")
+    prob1 = chain_problem(setup, 1, setup.e0_J_kg, per_period=tuple(rs["throttles"]))
+    cp = cc.couple_periods(prob1, SimpleNamespace(x=x, y=y, p=p), 2, step=0.1, u_stop=0.2)
+    assert cp["success"] and cp["lam_values"] == pytest.approx([0.0, 0.1, 0.2])
+    step = (True, False) if corrector else (False, "engine default")
+    assert seen == [(False, "engine default"), step, step]

@@ -47,7 +47,7 @@ from .chain import ChainProblem
 from .chain_solve import engine_solve_chain
 
 __all__ = ["copies_guess", "couple_periods", "MergingSteps", "COUPLE_PREDICTIVE_MERGE", "COUPLE_STEP",
-           "COUPLE_MAX_SOLVES", "COUPLE_PREDICTOR",
+           "COUPLE_MAX_SOLVES", "COUPLE_PREDICTOR", "STEP_CORRECTOR",
            "COUPLE_STEP_RULE", "adaptive_step_rule"]
 
 #: first step of the coupling continuation (in u)
@@ -62,6 +62,14 @@ COUPLE_PREDICTOR = "none"
 #: merge an arc predicted to vanish when a step fails (:class:`MergingSteps`); off by default, so that
 #: the paths of K = 2 .. 5 stay those measured (docs/damped.md section 5)
 COUPLE_PREDICTIVE_MERGE = False
+#: the solve of a continuation step of :class:`MergingSteps` from the last point (not the path's first
+#: solve, nor the re-solves after a merge or a restructuring, whose guesses change the arcs) is a
+#: continuation corrector without the engine's fallback (``solve_bvp(..., corrector=True,
+#: fallback=False)``): a step that will not converge fails at once and is halved.  Measured on the main
+#: job's K = 4 chain (its log): 27 of its 72 solves failed, every one after the fallback had run (481 s
+#: of the 875 s in solves); a merge re-solve of K = 2 converges only through the fallback
+#: (docs/damped.md).  False: the engine's full globalization in every solve, as before
+STEP_CORRECTOR = True
 #: step adaptation: "adaptive" (:func:`adaptive_step_rule`) or "halving" (the engine's default: x2
 #: after <= 6 iterations, /2 on a failure)
 COUPLE_STEP_RULE = "halving"
@@ -174,6 +182,7 @@ class MergingSteps:
         self.last, self.last_value = None, None
         self.history = []  # (value, lengths m) of the accepted points of the current structure
         self.dropped, self.steps = [], []
+        self.first = False  # the step being solved is the path's first solve (full globalization)
 
     def start(self, value: float, x, y, p) -> None:
         """Record the converged start point (nodes ``x`` (m,), stacked states ``y`` (n, m),
@@ -187,10 +196,12 @@ class MergingSteps:
             return self._at(prob, float(value))
         return dataclasses.replace(prob, **{self.field: float(value)})
 
-    def solve(self, q, value, x, y, p, predicted=False, what=""):
-        """One engine solve of ``q`` at ``value``: ``(result, has a negative arc)``, recorded."""
+    def solve(self, q, value, x, y, p, predicted=False, what="", step=False):
+        """One engine solve of ``q`` at ``value``: ``(result, has a negative arc)``, recorded; ``step``:
+        the continuation step from the last point (a corrector, :data:`STEP_CORRECTOR`)."""
+        step = dict(corrector=True, fallback=False) if STEP_CORRECTOR and step and not self.first else {}
         r = engine_solve_chain(q, x, y, p, max_iter=self.max_iter, sinks=self.sinks,
-                               name=f"{self.name} {self.key}={value:.4g}")
+                               name=f"{self.name} {self.key}={value:.4g}", **step)
         neg = r.success and np.min(q.lengths_m(r.p)) < 0.0
         self.steps.append({self.key: float(value), "niter": int(r.niter), "success": bool(r.success),
                            "merged": bool(neg), "predicted": bool(predicted), **_defect(x, y, p, r),
@@ -243,9 +254,10 @@ class MergingSteps:
         from .damped import drop_negative_arcs
 
         q = self.at(self.prob, value)
+        self.first = bool(getattr(seed, "first", False))
         last = self.last
         predicted = last is not None and not (seed.y is last.y and seed.p is last.p)
-        r, neg = self.solve(q, value, seed.x, seed.y, seed.p, predicted)
+        r, neg = self.solve(q, value, seed.x, seed.y, seed.p, predicted, step=True)
         merges = []  # the merges of this step, kept only if the step is accepted
         q, r = self._settle(q, value, r, neg, merges)
         if not r.success and self.predictive and self.last_value is not None:

@@ -34,14 +34,15 @@ CHAIN_BLOCKS = NY
 
 
 def engine_solve_chain(prob: ChainProblem, x, y, p, tol: float = 1e-10, max_iter: int = 40, sinks=None,
-                       name: str = "damped chain"):
-    """Engine result of ``prob`` from sigma nodes ``x`` (m,), stacked states ``y`` (n, m), ``p`` (k,)."""
+                       name: str = "damped chain", **options):
+    """Engine result of ``prob`` from sigma nodes ``x`` (m,), stacked states ``y`` (n, m), ``p`` (k,);
+    ``options`` go to :func:`~shooting.engine.solve_bvp` (e.g. ``fallback``, ``corrector``)."""
     names = [f"{v}[{j}]" for j in range(prob.A) for v in prob.ocp.state_names]
     tel = Telemetry(sinks=with_physical(sinks, functools.partial(chain_physical, prob)), state_names=names, x_name="sigma (fraction of each arc)", name=name,
                     problem={"case": name, "throttle_arcs": list(prob.throttles), "periods": prob.K,
                              "relax": prob.relax}, model=prob.ocp.cfg.as_dict())
     return solve_bvp(prob.fun, prob.bc, x, y, p, fun_jac=prob.fun_jac(), bc_jac=prob.bc_jac, tol=tol, bc_tol=tol,
-                     max_iter=max_iter, telemetry=tel, ode_blocks=CHAIN_BLOCKS, **ENGINE_OPTIONS)
+                     max_iter=max_iter, telemetry=tel, ode_blocks=CHAIN_BLOCKS, **{**ENGINE_OPTIONS, **options})
 
 
 def resample_chain(res, nodes: int = 9):
