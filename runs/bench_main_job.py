@@ -7,7 +7,7 @@
   r_f) with ``jobs=1`` (serially, in this process: the layout before the task graph) and
   ``jobs=2`` (a 2-worker LocalCluster), side by side; the ratio is the speed-up of running the
   independent solves in parallel.
-* ``sweep``: a 3 x 1 sweep of periodic-P1 (mean Mach around its own level) with 1 and 2 workers,
+* ``sweep``: the main job's 3 x 3 sweep (its case, mean Mach and r_f around its own) with 1 and 2 workers,
   the case's own solution shared: points per minute.
 * ``--methods``: P1-P4 along their default routes with ``method`` newton, hybr, lm (iterations,
   residual evaluations and time of the final solve, J).
@@ -39,17 +39,21 @@ def bench_exact(out, cases):
 
 
 def bench_sweep(out):
+    """The main job's 3 x 3 sweep (its case and axes, ``reproduce.SWEEP_CASE`` / ``SWEEP_DELTAS``) with
+    1 and 2 workers: seconds and points per minute (logs and figures written, as in the stage)."""
     from shooting.problems.cruise import solve_case
+    from shooting.study.reproduce import SWEEP_CASE, SWEEP_DELTAS
     from shooting.study.sweep import run_sweep
 
-    p1 = solve_case("periodic-P1", both_atmospheres=False)
-    M = [round(p1.mean_mach + d, 4) for d in (0.0, 0.1, 0.2)]
+    own = solve_case(SWEEP_CASE, both_atmospheres=False)
+    axes = dict(mean_mach=[round(own.mean_mach + d, 4) for d in SWEEP_DELTAS["mean_mach"]],
+                range_km=[round(own.r_f_m * f / 1e3, 1) for f in SWEEP_DELTAS["range_factor"]])
     rows = {}
     for w in (1, 2):
         d = os.path.join(out, f"sweep-w{w}")
         shutil.rmtree(d, ignore_errors=True)
         t0 = time.perf_counter()
-        s = run_sweep("periodic-P1", {"mean_mach": M}, out_dir=d, workers=w, progress=None, start=p1)
+        s = run_sweep(SWEEP_CASE, axes, out_dir=d, workers=w, progress=None, start=own)
         dt = time.perf_counter() - t0
         rows[w] = dict(seconds=dt, points=len(s["points"]), points_per_minute=60.0 * len(s["points"]) / dt,
                        converged=sum(p["success"] for p in s["points"]))
