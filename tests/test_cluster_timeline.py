@@ -45,3 +45,32 @@ def test_exact_stage_reports_its_task_timeline(monkeypatch, tmp_path):
     md = exact.format_timeline(timeline)
     assert md.startswith("### Task timeline") and md.count("\n| ") == len(keys) + 1
     assert exact.format_timeline([]) == ""
+
+
+def _pid(*deps):
+    import os
+
+    return os.getpid()
+
+
+def test_a_shared_cluster_serves_every_client_opened_inside_it():
+    """Inside ``shared_cluster(2)`` two ``open_client(None, 2)`` blocks run on the same worker
+    processes (the cluster is not closed by the first), each client's timeline holds only its own
+    tasks, and a one-worker client still runs in this process."""
+    import os
+
+    from shooting.study.cluster import shared_cluster
+
+    with shared_cluster(2):
+        with open_client(None, 2) as c1:
+            pids1 = {c1.submit(_pid, i, key=f"p{i}").result() for i in range(4)}
+            keys1 = {r["key"] for r in c1.timeline()}
+        with open_client(None, 2) as c2:
+            assert "shared" in c2.scheduler
+            pids2 = {c2.submit(_pid, i, key=f"q{i}").result() for i in range(4)}
+            keys2 = {r["key"] for r in c2.timeline()}
+        with open_client(None, 1) as c3:
+            assert c3.submit(_pid, key="here").result() == os.getpid()
+    assert os.getpid() not in pids1 | pids2
+    assert pids1 & pids2  # the same worker processes served both clients
+    assert {f"p{i}" for i in range(4)} <= keys1 and not keys2 & keys1 and {f"q{i}" for i in range(4)} <= keys2

@@ -60,9 +60,8 @@ def task_chain(K: int, cfg, log_context=None, progress: bool = False) -> dict:
 def run_chains(cfg, log_context=None, progress: bool = False, periods=CHAIN_PERIODS, workers=None,
                scheduler=None) -> list:
     """The chains of ``periods`` (one task each on :func:`~.cluster.open_client`), in order of K."""
-    from .cluster import default_workers, open_client
-
     from ..problems.cruise.kernel import warm_up
+    from .cluster import default_workers, open_client
 
     workers = min(len(periods), default_workers()) if workers is None else workers
     warm_up()  # the workers then load the compiled kernel from numba's on-disk cache

@@ -23,7 +23,7 @@ import os
 import time
 from contextlib import contextmanager
 
-__all__ = ["open_client", "SerialClient", "Done", "default_workers"]
+__all__ = ["open_client", "shared_cluster", "SerialClient", "Done", "default_workers"]
 
 
 def default_workers() -> int:
@@ -121,17 +121,55 @@ class _DaskClient:
         return as_completed(list(futures))
 
 
+#: the clusters of :func:`shared_cluster` blocks, innermost last: ``(distributed.Client, description, n)``
+_SHARED = []
+
+
+def _local_cluster(n: int):
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return cluster, Client(cluster)
+
+
+@contextmanager
+def shared_cluster(workers: int | None = None):
+    """A LocalCluster of ``workers`` processes (default :func:`default_workers`) that every
+    :func:`open_client` inside the block asking for that many local workers uses, instead of
+    starting and closing its own: the pipelines of one run (``shooting reproduce``) then pay the
+    cluster's start, and each worker's imports and kernel load, once (~7 s a cluster on 2 cores).
+    Each :func:`open_client` still gets its own client object, whose ``timeline`` starts when it
+    was opened.  With one worker there is no cluster (the pipelines run in this process)."""
+    n = workers or default_workers()
+    if n == 1:
+        yield None
+        return
+    cluster, client = _local_cluster(n)
+    _SHARED.append((client, f"LocalCluster ({n} worker processes, shared)", n))
+    try:
+        yield client
+    finally:
+        _SHARED.pop()
+        client.close()
+        cluster.close()
+
+
 @contextmanager
 def open_client(scheduler: str | None = None, workers: int | None = None):
     """A client (see the module docstring); a LocalCluster started here is closed on exit.
 
     ``workers`` defaults to :func:`default_workers`.  With a ``scheduler`` address the workers
-    are those of that cluster (``workers`` is then only reported).
+    are those of that cluster (``workers`` is then only reported).  Inside a
+    :func:`shared_cluster` block with as many workers, its cluster (left open on exit).
     """
     if scheduler is None and (workers or default_workers()) == 1:
         yield SerialClient()
         return
-    from distributed import Client, LocalCluster
+    if scheduler is None and _SHARED and _SHARED[-1][2] == (workers or default_workers()):
+        yield _DaskClient(*_SHARED[-1])
+        return
+    from distributed import Client
 
     if scheduler is not None:
         client = Client(scheduler)
@@ -142,9 +180,7 @@ def open_client(scheduler: str | None = None, workers: int | None = None):
             client.close()
         return
     n = workers or default_workers()
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
-    client = Client(cluster)
+    cluster, client = _local_cluster(n)
     try:
         yield _DaskClient(client, f"LocalCluster ({n} worker processes)", n)
     finally:

@@ -26,6 +26,7 @@ from contextlib import nullcontext
 from .. import __version__
 from ..models.config import DEFAULT, ModelConfig
 from . import steady, table2, table5
+from .cluster import shared_cluster
 from .output import dumps
 
 __all__ = ["reproduce", "STAGES", "TPBVP_STAGES", "stage_config"]
@@ -178,6 +179,8 @@ def stage_sweep(out_dir, cfg, progress):
 #: the stages that solve exact TPBVPs: their state is V, so the printed form of the Mach equation
 #: (``mach_equation="printed"``) has no equation to apply to; they run in the consistent form
 TPBVP_STAGES = ("exact", "damped", "chains", "sweep")
+#: the stages whose solves run on a Dask cluster (one LocalCluster shared when several run)
+CLUSTER_STAGES = ("exact", "chains", "sweep")
 
 #: stage -> why the form of the Mach equation (Eq. 25) does not enter it (only table5 uses it)
 NO_MACH_EQUATION = {**{s: "the exact TPBVP integrates V, where M = V/a(h) holds by construction" for s in TPBVP_STAGES},
@@ -225,36 +228,39 @@ def reproduce(out_dir: str = os.path.join("runs", "out"), stages=None, cfg: Mode
     stages = list(STAGES) if stages is None else list(stages)
     summary = {"version": __version__, "model": cfg.as_dict(), "stages": {}, "ok": True}
     sections = []
-    for name in stages:
-        t0 = time.perf_counter()
-        if progress:
-            print(f"[reproduce] {name} ...", file=progress, flush=True)
-        stage_cfg, note = stage_config(name, cfg)
-        if note and progress:
-            print(f"[reproduce] {name}: {note}", file=progress, flush=True)
-        try:
-            md, res = STAGES[name](out_dir, stage_cfg, progress)
-            status = "ok"
-        except Exception as exc:  # a failed stage is reported, the others still run
-            md, res, status = (f"**This stage failed**: `{type(exc).__name__}: {exc}`", None, "failed")
-            summary["ok"] = False
-            summary["stages"][name] = {"status": status, "error": traceback.format_exc()}
-        dt = time.perf_counter() - t0
-        if status == "ok":
-            summary["stages"][name] = {"status": status, "seconds": dt}
+    # the stages that run on a Dask LocalCluster share one (its start and the workers' imports once)
+    shared = shared_cluster() if sum(st in CLUSTER_STAGES for st in stages) > 1 else nullcontext()
+    with shared:
+        for name in stages:
+            t0 = time.perf_counter()
+            if progress:
+                print(f"[reproduce] {name} ...", file=progress, flush=True)
+            stage_cfg, note = stage_config(name, cfg)
+            if note and progress:
+                print(f"[reproduce] {name}: {note}", file=progress, flush=True)
             try:
-                text = dumps(res, indent=1)
-            except (TypeError, ValueError) as exc:  # the report still gets written
-                text = json.dumps({"error": f"results not JSON-serializable: {exc}"})
+                md, res = STAGES[name](out_dir, stage_cfg, progress)
+                status = "ok"
+            except Exception as exc:  # a failed stage is reported, the others still run
+                md, res, status = (f"**This stage failed**: `{type(exc).__name__}: {exc}`", None, "failed")
                 summary["ok"] = False
-                summary["stages"][name].update(status="failed", error=str(exc))
-            with open(os.path.join(out_dir, f"{name}.json"), "w") as f:
-                f.write(text)
-        if progress:
-            print(f"[reproduce] {name}: {status} ({dt:.1f} s)", file=progress, flush=True)
-        if note:
-            summary["stages"][name]["note"] = note
-        sections.append(f"## {name} ({status}, {dt:.1f} s)\n\n" + (f"{note}\n\n" if note else "") + f"{md}\n")
+                summary["stages"][name] = {"status": status, "error": traceback.format_exc()}
+            dt = time.perf_counter() - t0
+            if status == "ok":
+                summary["stages"][name] = {"status": status, "seconds": dt}
+                try:
+                    text = dumps(res, indent=1)
+                except (TypeError, ValueError) as exc:  # the report still gets written
+                    text = json.dumps({"error": f"results not JSON-serializable: {exc}"})
+                    summary["ok"] = False
+                    summary["stages"][name].update(status="failed", error=str(exc))
+                with open(os.path.join(out_dir, f"{name}.json"), "w") as f:
+                    f.write(text)
+            if progress:
+                print(f"[reproduce] {name}: {status} ({dt:.1f} s)", file=progress, flush=True)
+            if note:
+                summary["stages"][name]["note"] = note
+            sections.append(f"## {name} ({status}, {dt:.1f} s)\n\n" + (f"{note}\n\n" if note else "") + f"{md}\n")
     report = ["# Reproduction of *Suboptimal Damped Periodic Cruise Trajectories for Hypersonic Flight*",
               "", f"shooting {__version__}. Model configuration:", "", "```", str(cfg), "```", "",
               "Paper numbers appear only as references, with the difference and the tolerance.", ""]
