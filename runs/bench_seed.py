@@ -2,7 +2,7 @@
 
     python runs/bench_seed.py [--rounds 2] [--no-solves] [--out runs/out]
 
-In one process, CPU time (``time.process_time``), the two ways of ``seed.FLY_METHOD`` alternating
+In one process, CPU time (``time.process_time``), the two ways of ``seed_flight.FLY_METHOD`` alternating
 in order over ``--rounds`` rounds (the memo of ``prepare_seed`` off, so every call flies):
 
 * per case (periodic-P1 ... P4, damped-P5; the case's model with the smooth atmosphere, as
@@ -80,9 +80,10 @@ def _differences(a, b) -> dict:
 def seeds(rounds: int) -> list:
     """``prepare_seed`` both ways per case (alternating order), with the differences."""
     from shooting.problems.cruise import seed as S
+    from shooting.problems.cruise import seed_flight as F
 
     S.SEED_MEMO_SIZE = 0
-    counter = _FlightCounter(S)
+    counter = _FlightCounter(F)
     rows = []
     try:
         for name in CASE_NAMES:
@@ -90,7 +91,7 @@ def seeds(rounds: int) -> list:
             times, flights, out = {m: [] for m in METHODS}, {}, {}
             for k in range(rounds):
                 for method in (METHODS if k % 2 == 0 else METHODS[::-1]):
-                    S.FLY_METHOD = method
+                    F.FLY_METHOD = method
                     counter.reset()
                     t0 = time.process_time()
                     out[method] = S.prepare_seed(case, cfg, None, cfg.vehicle.mass0_kg)
@@ -108,7 +109,7 @@ def seeds(rounds: int) -> list:
                   f"J {d['J_rel']:+.1e}, V {d['V_rel_max']:.1e}, alpha {d['alpha_deg_max']:.1e} deg", flush=True)
     finally:
         counter.restore()
-        S.FLY_METHOD = "chebyshev"
+        F.FLY_METHOD = "chebyshev"
     return rows
 
 
@@ -137,6 +138,7 @@ def solves(rounds: int) -> list:
     """periodic-P1 and periodic-P2 from P1, whole case solves both ways (alternating order)."""
     from shooting.problems.cruise import kernel
     from shooting.problems.cruise import seed as S
+    from shooting.problems.cruise import seed_flight as F
     from shooting.problems.cruise.solve import solve_case
 
     kernel.warm_up()
@@ -145,7 +147,7 @@ def solves(rounds: int) -> list:
     try:
         for k in range(rounds):
             for method in (METHODS if k % 2 == 0 else METHODS[::-1]):
-                S.FLY_METHOD = method
+                F.FLY_METHOD = method
                 out = {}
                 t0 = time.process_time()
                 r1 = solve_case("periodic-P1", both_atmospheres=False, floquet=False, seed_cache={})
@@ -160,7 +162,7 @@ def solves(rounds: int) -> list:
                 print(f"{method}: " + "; ".join(f"{n} {v['cpu_s']:.2f} s (seed {v['seed_wall_s']:.2f} s wall), "
                                                 f"J {v['J_kg_m']}" for n, v in out.items()), flush=True)
     finally:
-        S.FLY_METHOD = "chebyshev"
+        F.FLY_METHOD = "chebyshev"
     rows = []
     for name in runs["ivp"][0]:
         a = min((r[name] for r in runs["ivp"]), key=lambda d: d["cpu_s"])

@@ -1,6 +1,6 @@
 """The seeds of the exact TPBVP by Chebyshev Picard sweeps against the DOP853 reference.
 
-``seed.FLY_METHOD = "chebyshev"`` (the default) must build the seed that ``"ivp"`` builds: the same
+``seed_flight.FLY_METHOD = "chebyshev"`` (the default) must build the seed that ``"ivp"`` builds: the same
 repaired r_d, the same sample grid and fields, values to ~1e-9.  The reference's own error
 (DOP853 at rtol 1e-11) is ~1e-10 in V and ~3e-4 m in the repaired r_d (its V(r_f) carries
 ~4e-11 over a slope of 1.4e-7 per metre of r_d), so r_d is compared to 1e-3 m.
@@ -16,6 +16,7 @@ from shooting.models.config import DEFAULT
 from shooting.models.dynamics import ALPHA_MIN_DEG
 from shooting.problems.cases import case_config
 from shooting.problems.cruise import seed as S
+from shooting.problems.cruise import seed_flight as F
 from shooting.problems.cruise.cases import CASES
 
 FIELDS = ("r", "arc", "h", "V", "gamma", "m", "alpha_deg", "s", "mach", "fuel_kg_m", "switches")
@@ -26,12 +27,12 @@ R_D_TOL_M = 1e-3
 
 @contextlib.contextmanager
 def method(name):
-    old = S.FLY_METHOD
-    S.FLY_METHOD = name
+    old = F.FLY_METHOD
+    F.FLY_METHOD = name
     try:
         yield
     finally:
-        S.FLY_METHOD = old
+        F.FLY_METHOD = old
 
 
 def case_model(name, **options):
@@ -123,12 +124,12 @@ def test_layer_crossings_of_the_1976_standard():
     params, _, _ = S.prepare_seed(case, smooth)
     fly = lambda: S.fly_profile(params, cfg, False, cfg.vehicle.mass0_kg)  # noqa: E731
     new = fly()
-    old_pieces = S.FLY_PIECES
-    S.FLY_PIECES = 2 * old_pieces
+    old_pieces = F.FLY_PIECES
+    F.FLY_PIECES = 2 * old_pieces
     try:
         finer = fly()
     finally:
-        S.FLY_PIECES = old_pieces
+        F.FLY_PIECES = old_pieces
     np.testing.assert_allclose(finer.V, new.V, rtol=1e-13)
     with method("ivp"):
         ref = fly()
@@ -140,9 +141,9 @@ def test_a_batch_gives_the_one_by_one_flights():
     case, cfg = case_model("periodic-P3")
     params = S.seed_params(case)
     r_d = params["r_d_m"] + np.array([-30e3, 0.0, 45e3])
-    g_batch, dM_batch = S._end_defects(params, r_d, cfg, True, cfg.vehicle.mass0_kg)
+    g_batch, dM_batch = F._end_defects(params, r_d, cfg, True, cfg.vehicle.mass0_kg)
     for i, x in enumerate(r_d):
-        g, dM = S._end_defects(params, [x], cfg, True, cfg.vehicle.mass0_kg)
+        g, dM = F._end_defects(params, [x], cfg, True, cfg.vehicle.mass0_kg)
         assert g[0] == pytest.approx(g_batch[i], rel=1e-12, abs=1e-15)
         assert dM[0] == pytest.approx(dM_batch[i], rel=1e-12, abs=1e-14)
     assert np.all(np.diff(g_batch) > 0)  # a longer burn ends faster
